@@ -1,0 +1,1 @@
+"""mjxleg: batched, differentiable pedestrian lower-limb impact simulation on MuJoCo MJX."""

@@ -1,0 +1,285 @@
+"""Every physical constant of mjxleg, once, with its unit and its source.
+
+Values are SI (m, kg, s, N, N·m, rad) unless the unit says otherwise.  Each
+entry is a :class:`Constant`; ``float(C)`` gives the number.  Where no primary
+source was available the source string starts with ``ASSUMPTION`` and says
+what the number rests on; those are the first candidates for calibration
+(``mjxleg.calibrate``), never for hand tuning.
+
+Seed files are the studies in ``shared/seeds``:
+
+* seed 000 -- Kajzer/Yang et al., "Development and validation of a
+  mathematical breakable leg model" (fracturable joint, Bunketorp tests).
+* seed 002 -- Wittek, Ishikawa, Matsui, Konosu, "Validation and parameter
+  study of a multi-body model ... knee joint responses in lateral impacts"
+  (JARI; Kajzer shearing/bending rigs).
+* seed 004 -- Ma, Mao, Li, Yan, Mo, "Could an isolated human body lower limb
+  model predict leg biomechanical response of Chinese pedestrians...",
+  Acta Bioeng. Biomech. 22(3), 2020.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from types import MappingProxyType
+
+
+@dataclasses.dataclass(frozen=True)
+class Constant:
+    """A physical constant: value, SI unit and where the value comes from."""
+
+    value: float
+    unit: str
+    source: str
+
+    def __float__(self) -> float:
+        return float(self.value)
+
+
+def _c(value: float, unit: str, source: str) -> Constant:
+    return Constant(float(value), unit, source)
+
+
+KMH = _c(1.0 / 3.6, "m/s per km/h", "definition")
+G0 = _c(9.80665, "m/s^2", "standard gravity, CGPM 1901")
+
+# --------------------------------------------------------------------------
+# Knee (seed 002 unless stated)
+# --------------------------------------------------------------------------
+CONDYLE_SPACING = _c(0.050, "m", "seed 002, Knee joint model: centres of condyle ellipsoids 50 mm apart")
+EMINENCE_HEIGHT = _c(0.005, "m", "seed 002, Knee joint model: tibial eminence height 5 mm")
+EMINENCE_HALF_WIDTH = _c(
+    0.008, "m",
+    "ASSUMPTION: base of each eminence plane 8 mm from the knee midline (seed 002 gives only the height; "
+    "intercondylar eminence width ~15 mm in adult tibiae)")
+CONDYLE_STIFFNESS = _c(500e3, "N/m", "seed 002, Knee joint model: condyle-plateau contact 500 N/mm")
+CONDYLE_DAMPING = _c(
+    500.0, "N s/m",
+    "ASSUMPTION: ~20 % of critical damping of 500 N/mm against a ~3 kg shank (2*0.2*sqrt(5e5*3))")
+CONDYLE_RADIUS = _c(
+    0.020, "m",
+    "ASSUMPTION: frontal-plane radius of the femoral condyles ~20 mm (sources.md lists condyle radii as "
+    "unsourced; Kurosawa et al. 1985 report posterior condyle radii of ~20 mm)")
+KNEE_ROT_DAMPING = _c(
+    0.5, "N m s/rad",
+    "ASSUMPTION: small passive damping of the three knee rotations, for numerical regularity")
+KNEE_SOFT_TISSUE_TRANS = _c(
+    2.0e4, "N/m",
+    "ASSUMPTION: muscles, tendons and skin crossing the knee as a weak linear restraint of the three knee "
+    "translations (20 N/mm, ~5 % of one ligament); keeps a knee whose ligaments have all ruptured together")
+KNEE_SOFT_TISSUE_ROT = _c(
+    20.0, "N m/rad",
+    "ASSUMPTION: same soft-tissue restraint on the three knee rotations")
+KNEE_TRANS_DAMPING = _c(
+    20.0, "N s/m",
+    "ASSUMPTION: small passive damping of the three knee translations, for numerical regularity")
+
+LIG_PRESTRAIN = _c(0.05, "1", "seed 002: initial elongation 5 % of the untensed length, all ligaments")
+LIG_STIFFNESS = _c(1000.0 / 0.10, "N per unit strain",
+                   "seed 002 Fig. 2b: about 1000 N per 10 % elongation, all ligaments")
+LIG_DAMPING = _c(250.0, "N s/m", "seed 002: ligament viscous damping 250 Ns/m (after Woo et al. 1997)")
+LIG_RUPTURE_STRAIN = _c(0.25, "1", "seed 002: rupture at 25 % strain (average of Kennedy et al. 1976)")
+LIG_TOE_STRAIN = _c(0.06, "1", "Blankevoort et al. 1991 (J Biomech Eng 113:263), toe-region strain 0.06")
+LIG_DAMAGE_WIDTH = _c(
+    0.002, "1",
+    "design.md: sigmoid temperature of the rupture mask; small for reporting (0.2 % strain)")
+
+# seed 002 Table 1: lengths of the untensed ligaments
+LIG_REST_LENGTH_SEED002 = MappingProxyType({
+    "ACL": _c(0.025, "m", "seed 002 Table 1"),
+    "PCL": _c(0.035, "m", "seed 002 Table 1"),
+    "LCL": _c(0.055, "m", "seed 002 Table 1"),
+    "AMCL": _c(0.065, "m", "seed 002 Table 1"),
+    "PMCL": _c(0.065, "m", "seed 002 Table 1"),
+})
+
+# Lenhart 2015 knee frames, see assets/README.md
+LENHART_KNEE_FROM_HIP = _c(
+    0.37418, "m",
+    "Lenhart et al. 2015 (J Biomech Eng 137:081008) via OpenSim-JAM lenhart2015.osim: femur_distal_r "
+    "origin 374.18 mm below the hip centre (shared/sources.md)")
+
+# --------------------------------------------------------------------------
+# Anthropometry
+# --------------------------------------------------------------------------
+DELEVA = "de Leva 1996, J Biomech 29:1223, Table 4 (male)"
+
+
+@dataclasses.dataclass(frozen=True)
+class Anthropometry:
+    """One leg anthropometry. Lengths in m, masses in kg."""
+
+    name: str
+    body_mass: float
+    stature: float
+    knee_height: float      # ground to knee joint centre
+    thigh_length: float     # hip to knee joint centre
+    shank_length: float     # knee joint centre to lateral malleolus
+    foot_length: float
+    thigh_mass: float
+    shank_mass: float
+    foot_mass: float
+    thigh_com: float        # fraction of length from proximal end
+    shank_com: float
+    foot_com: float
+    thigh_rg: tuple          # radii of gyration / length (sagittal, transverse, longitudinal)
+    shank_rg: tuple
+    foot_rg: tuple
+    source: str
+
+    @property
+    def hip_height(self) -> float:
+        return self.knee_height + self.thigh_length
+
+    @property
+    def ankle_height(self) -> float:
+        return self.knee_height - self.shank_length
+
+
+_US_BODY = 73.0
+US50M = Anthropometry(
+    name="us50m",
+    body_mass=_US_BODY, stature=1.741,
+    knee_height=0.493,
+    thigh_length=0.4222, shank_length=0.4340, foot_length=0.2581,
+    thigh_mass=0.1416 * _US_BODY, shank_mass=0.0433 * _US_BODY, foot_mass=0.0137 * _US_BODY,
+    thigh_com=0.4095, shank_com=0.4459, foot_com=0.4415,
+    thigh_rg=(0.329, 0.329, 0.149), shank_rg=(0.255, 0.249, 0.103), foot_rg=(0.257, 0.245, 0.124),
+    source=f"{DELEVA}; knee height 493 mm from seed 004 Sec. 1 (US 50th male)",
+)
+
+_CN_BODY = 69.7
+_CN_SCALE = 0.442 / 0.493
+CN50M = Anthropometry(
+    name="cn50m",
+    body_mass=_CN_BODY, stature=1.713,
+    knee_height=0.442,
+    thigh_length=0.4222 * _CN_SCALE, shank_length=0.4340 * _CN_SCALE,
+    foot_length=0.2581 * _CN_SCALE,
+    thigh_mass=0.1416 * _CN_BODY, shank_mass=0.0433 * _CN_BODY, foot_mass=0.0137 * _CN_BODY,
+    thigh_com=0.4095, shank_com=0.4459, foot_com=0.4415,
+    thigh_rg=(0.329, 0.329, 0.149), shank_rg=(0.255, 0.249, 0.103), foot_rg=(0.257, 0.245, 0.124),
+    source=("seed 004 Sec. 1-2.1: 1713 mm, 69.7 kg, knee height 442 mm. ASSUMPTION: segment lengths are "
+            "de Leva's scaled by the knee-height ratio 442/493 and masses are de Leva's fractions of 69.7 kg "
+            "(GB/T 17245-2004 not transcribed)"),
+)
+
+ANTHROPOMETRIES = MappingProxyType({a.name: a for a in (US50M, CN50M)})
+
+# Bone sections of seed 004 Fig. 4, as fractions of segment length from the proximal joint.
+FEMUR_SECTIONS = MappingProxyType({"femur_up": 0.25, "femur_mid": 0.50, "femur_low": 0.75})
+TIBIA_SECTIONS = MappingProxyType({"tibia_up": 0.20, "tibia_midup": 0.40, "tibia_midlow": 0.60,
+                                   "tibia_low": 0.80})
+SECTION_SOURCE = ("seed 004 Fig. 4 names the sections; ASSUMPTION: their positions are at equal "
+                  "intervals along each bone (the figure gives no coordinates)")
+
+# Flexural rigidity of the long bones (sources.md lists EI as unsourced).
+TIBIA_EI = _c(270.0, "N m^2",
+              "ASSUMPTION: E = 17 GPa cortical bone (Reilly & Burstein 1975) x I ~ 1.6e-8 m^4 tibial mid-shaft")
+FEMUR_EI = _c(600.0, "N m^2",
+              "ASSUMPTION: E = 17 GPa cortical bone (Reilly & Burstein 1975) x I ~ 3.5e-8 m^4 femoral mid-shaft")
+BONE_DAMPING_RATIO = _c(0.05, "1", "ASSUMPTION: 5 % of critical damping of each bending hinge")
+
+# Flesh radii used for front-end contact (capsule radius of each segment).
+THIGH_RADIUS = (_c(0.080, "m", "ASSUMPTION: ~50th male thigh circumference 0.50 m near the hip"),
+                _c(0.072, "m", "ASSUMPTION: mid-thigh"), _c(0.064, "m", "ASSUMPTION: distal thigh"),
+                _c(0.055, "m", "ASSUMPTION: knee circumference ~0.37 m"))
+SHANK_RADIUS = (_c(0.050, "m", "ASSUMPTION: below knee"), _c(0.057, "m", "ASSUMPTION: calf circumference ~0.37 m"),
+                _c(0.050, "m", "ASSUMPTION"), _c(0.042, "m", "ASSUMPTION"),
+                _c(0.036, "m", "ASSUMPTION: ankle circumference ~0.23 m"))
+
+ANKLE_STIFFNESS = _c(20.0, "N m/rad", "ASSUMPTION: weak passive ankle (inversion/eversion and flexion)")
+ANKLE_DAMPING = _c(0.5, "N m s/rad", "ASSUMPTION")
+
+# --------------------------------------------------------------------------
+# Ground and foot
+# --------------------------------------------------------------------------
+GROUND_FRICTION = _c(0.2, "1", "seed 002: reference foot-ground friction 0.2; seed 004 standing set-up")
+GROUND_STIFFNESS = _c(2.0e5, "N/m", "ASSUMPTION: shoe/heel pad ~200 N/mm per contact point")
+GROUND_DAMPING = _c(1.0e3, "N s/m", "ASSUMPTION: ~ critical for 2 points under a 15 kg leg")
+FRICTION_VEL_EPS = _c(0.01, "m/s", "ASSUMPTION: regularisation speed of Coulomb friction (tanh)")
+
+# --------------------------------------------------------------------------
+# Vehicle
+# --------------------------------------------------------------------------
+VEHICLE_MASS = _c(1400.0, "kg", "issue 2 / seed 004: 1400 kg vehicle")
+IMPACT_SPEED = _c(40.0 / 3.6, "m/s", "seed 004 Sec. 2.3 and EEVC WG17: 40 km/h")
+CAR_LEG_FRICTION = _c(0.3, "1", "ASSUMPTION: car-front to leg friction commonly taken as 0.3")
+FRONTEND_DAMPING = _c(100.0, "N s/m", "ASSUMPTION: small viscous term on each front-end characteristic")
+FRONTEND_ELASTIC_FRACTION = _c(
+    0.3, "1", "ASSUMPTION: unloading returns 30 % of the peak penetration (foam/plastic bumper hysteresis)")
+INITIAL_GAP = _c(0.002, "m", "definition: bumper face 2 mm from the leg flesh at t = 0")
+
+
+@dataclasses.dataclass(frozen=True)
+class FrontEnd:
+    """A vehicle front-end: three horizontal parts (bumper, BLE, lower bumper stiffener).
+
+    Heights are those of each part's axis above the ground. ``*_setback`` is how far the part's
+    front face lies behind the bumper's front face. Characteristics are loading curves
+    (penetration [m] -> force [N]) of the combined part + flesh.
+    """
+
+    name: str
+    bumper_height: float
+    ble_height: float
+    lbs_height: float
+    ble_setback: float
+    lbs_setback: float
+    bumper_radius: float
+    ble_radius: float
+    lbs_radius: float
+    bumper_curve: tuple
+    ble_curve: tuple
+    lbs_curve: tuple
+    source: str
+
+
+_PENETRATION = (0.0, 0.02, 0.05, 0.08, 0.12)
+_BUMPER_F = (0.0, 1500.0, 4000.0, 7000.0, 15000.0)
+_BLE_F = (0.0, 1000.0, 3000.0, 6000.0, 14000.0)
+_LBS_F = (0.0, 1000.0, 3000.0, 6000.0, 14000.0)
+_FE_SOURCE = ("BLE heights: seed 004 Sec. 4.2 (609, 664, 754, 869 mm). ASSUMPTION: bumper/LBS heights, "
+              "setbacks and force-penetration curves are our own generic sedan-to-SUV values of the order of "
+              "the European fleet corridors (Martinez et al. 2007, ESV 07-0341, not transcribed)")
+
+
+def _frontend(name, ble, bumper, lbs, ble_setback):
+    return FrontEnd(name=name, bumper_height=bumper, ble_height=ble, lbs_height=lbs,
+                    ble_setback=ble_setback, lbs_setback=0.04,
+                    bumper_radius=0.05, ble_radius=0.05, lbs_radius=0.02,
+                    bumper_curve=(_PENETRATION, _BUMPER_F), ble_curve=(_PENETRATION, _BLE_F),
+                    lbs_curve=(_PENETRATION, _LBS_F), source=_FE_SOURCE)
+
+
+FRONTENDS = MappingProxyType({
+    "shape0": _frontend("shape0", ble=0.609, bumper=0.450, lbs=0.250, ble_setback=0.10),
+    "shape1": _frontend("shape1", ble=0.664, bumper=0.490, lbs=0.280, ble_setback=0.12),
+    "shape2": _frontend("shape2", ble=0.754, bumper=0.550, lbs=0.330, ble_setback=0.14),
+    "shape3": _frontend("shape3", ble=0.869, bumper=0.620, lbs=0.400, ble_setback=0.16),
+})
+
+# --------------------------------------------------------------------------
+# Numerics
+# --------------------------------------------------------------------------
+DEFAULT_TIMESTEP = _c(1e-4, "s", "issue 2: 1e-4 s or finer (stability checked in tests/test_model.py)")
+DEFAULT_DURATION = _c(0.050, "s", "issue 2 / seed 004: 50 ms of impact")
+EXPLODE_SPEED = _c(200.0, "m/s", "definition: any body point faster than this marks the variant 'exploded'")
+
+
+def table() -> list[tuple[str, float, str, str]]:
+    """All scalar constants of this module as (name, value, unit, source) rows."""
+    rows = []
+    for name, val in sorted(globals().items()):
+        if isinstance(val, Constant):
+            rows.append((name, val.value, val.unit, val.source))
+        elif isinstance(val, tuple) and val and all(isinstance(v, Constant) for v in val):
+            for i, v in enumerate(val):
+                rows.append((f"{name}[{i}]", v.value, v.unit, v.source))
+        elif isinstance(val, MappingProxyType):
+            for k, v in val.items():
+                if isinstance(v, Constant):
+                    rows.append((f"{name}[{k}]", v.value, v.unit, v.source))
+    return rows
+
+

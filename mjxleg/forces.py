@@ -1,0 +1,145 @@
+"""Force laws, as pure functions of geometry and parameters (SI units).
+
+Every piecewise law masks its operands before any non-smooth operation, so
+values *and* gradients stay finite at the kinks (jax-md ``safe_mask`` style).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+
+def safe_norm(v: jax.Array, axis: int = -1, eps: float = 1e-12) -> jax.Array:
+    """Euclidean norm with a finite gradient at 0."""
+    sq = jnp.sum(v * v, axis=axis)
+    ok = sq > eps * eps
+    return jnp.where(ok, jnp.sqrt(jnp.where(ok, sq, 1.0)), 0.0)
+
+
+def blankevoort(strain: jax.Array, stiffness: jax.Array, toe_strain: jax.Array) -> jax.Array:
+    """Elastic ligament force, tension only, with a quadratic toe region.
+
+    ``F = k e^2 / (2 e_t)`` for ``0 <= e <= e_t``; ``F = k (e - e_t / 2)`` for ``e > e_t``; 0 when slack.
+
+    Args:
+      strain: ``e = l / l0 - 1`` (any shape).
+      stiffness: ``k``, N per unit strain.
+      toe_strain: ``e_t``.
+
+    Returns:
+      Force in N, same shape as ``strain``.
+
+    Reference: Blankevoort & Huiskes 1991, J Biomech Eng 113:263 (as implemented in OpenSim-JAM).
+    """
+    e = jnp.maximum(strain, 0.0)
+    toe = stiffness * e * e / (2.0 * toe_strain)
+    lin = stiffness * (e - 0.5 * toe_strain)
+    return jnp.where(e <= toe_strain, toe, lin)
+
+
+def ligament_force(length, velocity, rest_length, stiffness, damping, toe_strain, damage):
+    """Ligament tension: Blankevoort elastic part plus a parallel damper, tension only.
+
+    The damper acts only while the ligament is taut (``strain > 0``); the total never pushes.
+    The force is scaled by ``1 - damage`` (design.md, Differentiable injury).
+
+    Args:
+      length, velocity: current length (m) and its rate (m/s).
+      rest_length: untensed length ``l0`` (m).
+      stiffness: N per unit strain.  damping: N s/m.  toe_strain: dimensionless.
+      damage: in [0, 1].
+
+    Returns:
+      (tension [N], strain [-]).
+    """
+    strain = length / rest_length - 1.0
+    elastic = blankevoort(strain, stiffness, toe_strain)
+    viscous = jnp.where(strain > 0.0, damping * velocity, 0.0)
+    tension = jnp.maximum(elastic + viscous, 0.0)
+    return tension * (1.0 - damage), strain
+
+
+def rupture_damage(peak_strain: jax.Array, rupture_strain: jax.Array, width: jax.Array) -> jax.Array:
+    """Smooth rupture mask ``sigmoid((peak_strain - rupture_strain) / width)`` (design.md)."""
+    return jax.nn.sigmoid((peak_strain - rupture_strain) / width)
+
+
+def piecewise_linear(x: jax.Array, xs: jax.Array, ys: jax.Array) -> jax.Array:
+    """Piecewise-linear interpolation through ``(xs, ys)``, extrapolated linearly beyond the last point.
+
+    Below ``xs[0]`` it returns ``ys[0]``.  ``xs`` must be increasing.
+    """
+    inside = jnp.interp(x, xs, ys)
+    slope = (ys[-1] - ys[-2]) / (xs[-1] - xs[-2])
+    return jnp.where(x > xs[-1], ys[-1] + slope * (x - xs[-1]), inside)
+
+
+def hysteresis_force(pen, pen_max, xs, ys, elastic_fraction):
+    """Force of a loading curve with linear unloading (MADYMO-style hysteresis).
+
+    Loading follows ``f(pen)``.  Below the running maximum penetration ``pen_max`` the force
+    follows a straight unloading line from ``(pen_max, f(pen_max))`` to zero force at the
+    permanent set ``(1 - elastic_fraction) * pen_max``; the result is ``min(f(pen), unload)``,
+    never negative.
+
+    Args:
+      pen: current penetration (m); negative means no contact.
+      pen_max: maximum penetration reached so far (m), >= 0.
+      xs, ys: loading curve, penetration (m) -> force (N), ``xs[0] == 0``.
+      elastic_fraction: part of ``pen_max`` recovered on unloading, in (0, 1].
+
+    Returns:
+      Force (N), >= 0.
+    """
+    f_load = piecewise_linear(jnp.maximum(pen, 0.0), xs, ys)
+    f_top = piecewise_linear(pen_max, xs, ys)
+    span = jnp.maximum(elastic_fraction * pen_max, 1e-9)
+    f_unload = f_top * (pen - (pen_max - span)) / span
+    f = jnp.minimum(f_load, f_unload)
+    return jnp.where(pen > 0.0, jnp.maximum(f, 0.0), 0.0)
+
+
+def penalty_contact(pen: jax.Array, pen_rate: jax.Array, stiffness, damping) -> jax.Array:
+    """Linear spring-damper contact, compressive only: ``max(k pen + c pen_rate, 0)`` while ``pen > 0``."""
+    f = stiffness * pen + damping * pen_rate
+    return jnp.where(pen > 0.0, jnp.maximum(f, 0.0), 0.0)
+
+
+def regularized_friction(v_t: jax.Array, normal: jax.Array, mu, v_eps) -> jax.Array:
+    """Coulomb friction with a tanh regularisation: ``-mu N tanh(|v| / v_eps) v / |v|``.
+
+    Args:
+      v_t: tangential sliding velocity (..., 3), m/s.
+      normal: normal force magnitude (...), N.
+      mu: friction coefficient.  v_eps: regularisation speed (m/s).
+
+    Returns:
+      Friction force (..., 3), N.
+    """
+    speed = safe_norm(v_t)
+    ok = speed > 0.0
+    direction = jnp.where(ok[..., None], v_t / jnp.where(ok, speed, 1.0)[..., None], 0.0)
+    return -(mu * normal * jnp.tanh(speed / v_eps))[..., None] * direction
+
+
+def bending_moment(angle, rate, stiffness, damping, alpha=1.0):
+    """Moment conveyed by a bone bending hinge: ``alpha k angle + c rate`` (N m).
+
+    ``alpha`` is seed 000's fracturable-joint coefficient (1 intact, 0 fractured).
+    """
+    return alpha * stiffness * angle + damping * rate
+
+
+def closest_point_xz(a: jax.Array, b: jax.Array, c_xz: jax.Array):
+    """Closest point of segment ``a-b`` to a horizontal line along y through ``c_xz`` (x, z).
+
+    Returns:
+      (parameter t in [0, 1], point on the segment (3,), x-z separation vector (2,)).
+    """
+    ab = (b - a)[jnp.array([0, 2])]
+    ac = c_xz - a[jnp.array([0, 2])]
+    den = jnp.maximum(jnp.dot(ab, ab), 1e-12)
+    t = jnp.clip(jnp.dot(ac, ab) / den, 0.0, 1.0)
+    q = a + t * (b - a)
+    return t, q, q[jnp.array([0, 2])] - c_xz

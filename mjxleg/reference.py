@@ -1,0 +1,72 @@
+"""MuJoCo C reference rollout of the same model with the same custom forces.
+
+Used by the tests (MJX against MuJoCo C) and for quick single-variant debugging.  Each step
+is ``mj_step1`` -> ``custom_forces`` (the very function the MJX rollout uses, jitted, fed
+from ``MjData``) -> ``mj_step2``, which is the order of ``rollout.physics_step``.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from mujoco import mjx
+
+from . import rollout
+from .model import BUTTOCK_RADIUS
+from .params import Params
+from .scenario import Scenario
+
+
+def simulate_c(sc: Scenario, p: Params, nstep: int | None = None):
+    """Run one variant in MuJoCo C.
+
+    Args:
+      sc: scenario.  p: unbatched params.  nstep: steps to run (default ``sc.nstep``).
+
+    Returns:
+      dict of histories at the start of each step: ``time`` (n,), ``qpos`` (n, nq),
+      ``qvel`` (n, nv), ``part_force`` (n, 3), ``lig_force`` (n, nlig),
+      ``ten_length`` (n, nlig) (MuJoCo's own tendon lengths) and ``lig_length`` (n, nlig).
+    """
+    lm = sc.model()
+    mj = copy.copy(lm.mj)
+    mj.body_mass[lm.buttock_body] = float(p.butt_mass)
+    ib = 0.4 * float(p.butt_mass) * BUTTOCK_RADIUS**2
+    mj.body_inertia[lm.buttock_body] = [ib, ib, ib]
+    d = mujoco.MjData(mj)
+    mujoco.mj_setConst(mj, d)
+
+    m0 = mjx.put_model(lm.mj, impl="jax")
+    c0 = jax.jit(lambda pp: rollout.initial_carry(lm, sc, rollout.variant_model(lm, m0, pp), pp))(p)
+    d.qpos[:] = np.asarray(c0.d.qpos)
+    d.qvel[:] = np.asarray(c0.d.qvel)
+    fs = c0.fs
+    forces = jax.jit(lambda k, fs_: rollout.custom_forces(lm, sc, p, k, fs_))
+    inv_mass = 0.0 if sc.setup == "isolated" else 1.0 / float(p.vehicle_mass)
+    n = sc.nstep if nstep is None else nstep
+    out = {k: [] for k in ("time", "qpos", "qvel", "part_force", "lig_force", "ten_length", "lig_length")}
+    for _ in range(n):
+        mujoco.mj_step1(mj, d)
+        k = rollout.kin_from_mujoco(d)
+        qfrc, xfrc, aux = forces(k, fs)
+        out["time"].append(d.time)
+        out["qpos"].append(d.qpos.copy())
+        out["qvel"].append(d.qvel.copy())
+        out["part_force"].append(np.asarray(aux["part_force"]))
+        out["lig_force"].append(np.asarray(aux["lig_force"]))
+        out["lig_length"].append(np.asarray(aux["lig_length"]))
+        out["ten_length"].append(d.ten_length[lm.lig_tendon].copy())
+        d.qfrc_applied[:] = np.asarray(qfrc)
+        d.xfrc_applied[:] = np.asarray(xfrc)
+        mujoco.mj_step2(mj, d)
+        veh_v = fs.veh_v + aux["veh_force_x"] * inv_mass * sc.timestep
+        fs = rollout.ForceState(fs.veh_x + veh_v * sc.timestep, veh_v, aux["fe_pen_max"], aux["lig_peak_strain"])
+    return {k: np.asarray(v) for k, v in out.items()}
+
+
+def to_jnp(p: Params) -> Params:
+    return jax.tree_util.tree_map(jnp.asarray, p)

@@ -1,0 +1,492 @@
+"""The batched rollout: ``jit(vmap(scan(step)))`` over MJX.
+
+Each step (design.md):
+  1. ``mjx.fwd_position`` + ``mjx.fwd_velocity`` at the current state (as MuJoCo C's
+     ``mj_step1``),
+  2. the custom force laws in JAX (ligaments, condyle contact, bone bending hinges,
+     front-end characteristics, foot-ground contact) written to ``qfrc_applied`` and
+     ``xfrc_applied``,
+  3. ``fwd_actuation`` + ``fwd_acceleration`` + semi-implicit Euler (as ``mj_step2``; the
+     model has no constraints, so there is no solver),
+  4. update of the carried damage state and the running peaks.
+
+The same ``custom_forces`` function is used by the MuJoCo C reference in the tests.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from mujoco import mjx
+
+from . import constants as C
+from . import forces as F
+from .model import LegModel
+from .params import Params
+from .scenario import Scenario
+
+TRACE_COUNT = {"rollout": 0}  # incremented each time a rollout is traced (recompile guard in tests)
+
+SOFT_PEAK_TEMPERATURE = {  # temperature of the log-sum-exp peaks, in each metric's own unit
+    "moment": 1.0,        # N m
+    "elongation": 1e-4,   # m
+    "force": 10.0,        # N
+}
+
+
+class Kin(NamedTuple):
+    """The kinematic quantities the force laws read (from mjx.Data or mujoco.MjData)."""
+
+    qpos: Any
+    qvel: Any
+    xpos: Any
+    xmat: Any     # (nbody, 3, 3)
+    xipos: Any
+    cvel: Any     # (nbody, 6): angular, linear at subtree_com[rootid]
+    subtree_com: Any
+
+
+def kin_from_mjx(d: mjx.Data) -> Kin:
+    return Kin(d.qpos, d.qvel, d.xpos, d.xmat, d.xipos, d.cvel, d.subtree_com)
+
+
+def kin_from_mujoco(d: mujoco.MjData) -> Kin:
+    return Kin(*(np.array(x) for x in (d.qpos, d.qvel, d.xpos, d.xmat.reshape(-1, 3, 3), d.xipos, d.cvel,
+                                      d.subtree_com)))
+
+
+class ForceState(NamedTuple):
+    """Carried state the force laws need (all jax arrays)."""
+
+    veh_x: Any          # bumper face position (m)
+    veh_v: Any          # vehicle velocity (m/s)
+    fe_pen_max: Any     # (3, 9) max penetration per front-end part and leg segment
+    lig_peak_strain: Any  # (nlig,)
+
+
+def _points(lm: LegModel, k: Kin, body, local):
+    """World position and velocity of points rigidly attached to ``body`` (static or traced ids)."""
+    body = jnp.asarray(body)
+    R = k.xmat[body]
+    p = k.xpos[body] + jnp.einsum("...ij,...j->...i", R, local)
+    root = jnp.asarray(lm.mj.body_rootid)[body]
+    cv = k.cvel[body]
+    v = cv[..., 3:] + jnp.cross(cv[..., :3], p - k.subtree_com[root])
+    return p, v
+
+
+def _accumulate(nbody, k: Kin, bodies, points, forces):
+    torque = jnp.cross(points - k.xipos[bodies], forces)
+    w = jnp.concatenate([forces, torque], axis=-1)
+    return jnp.zeros((nbody, 6), w.dtype).at[bodies].add(w)
+
+
+def _frontend_geometry(p: Params, veh_x):
+    """Centres (x, z) and radii of the three front-end parts, and their curves (scaled)."""
+    fe_r = jnp.array([0.05, 0.05, 0.02])
+    setback = jnp.stack([jnp.zeros_like(p.ble_setback), p.ble_setback, p.lbs_setback])
+    x = veh_x - setback - fe_r
+    z = jnp.stack([p.bumper_height, p.ble_height, p.lbs_height])
+    scale = jnp.stack([p.bumper_stiffness_scale, p.ble_stiffness_scale, p.lbs_stiffness_scale])
+    curves = jnp.stack([p.bumper_curve, p.ble_curve, p.lbs_curve])  # (3, 2, n)
+    return jnp.stack([x, z], -1), fe_r, curves, scale
+
+
+def frontend_penetration(lm: LegModel, k: Kin, p: Params, veh_x):
+    """Penetration (3, 9) of each front-end part into each leg segment, with contact data."""
+    a, va = _points(lm, k, lm.segment_body, lm.segment_a)
+    b, _ = _points(lm, k, lm.segment_body, lm.segment_b)
+    centre, fe_r, curves, scale = _frontend_geometry(p, veh_x)
+    t, q, sep = jax.vmap(lambda c: jax.vmap(F.closest_point_xz, in_axes=(0, 0, None))(a, b, c))(centre)
+    dist = F.safe_norm(sep)
+    pen = jnp.asarray(lm.segment_radius)[None, :] + fe_r[:, None] - dist
+    return pen, q, sep, dist, curves, scale
+
+
+def custom_forces(lm: LegModel, sc: Scenario, p: Params, k: Kin, fs: ForceState):
+    """All custom forces at one instant.
+
+    Returns:
+      (qfrc_applied (nv,), xfrc_applied (nbody, 6), aux dict of channels and quantities).
+    """
+    nbody, nv = lm.mj.nbody, lm.mj.nv
+    dtype = k.qpos.dtype
+    qfrc = jnp.zeros(nv, dtype)
+    bodies, pts, frc = [], [], []
+
+    # --- ligaments
+    lg = lm.ligaments
+    pf, vf = _points(lm, k, np.full(lm.nlig, lm.lig_femur_body), lm.lig_femur_local)
+    pt, vt = _points(lm, k, np.full(lm.nlig, lm.lig_tibia_body), lm.lig_tibia_local)
+    dvec = pt - pf
+    length = F.safe_norm(dvec)
+    u = dvec / jnp.maximum(length, 1e-9)[:, None]
+    lvel = jnp.sum((vt - vf) * u, -1)
+    rest = jnp.asarray(lg.rest_length, dtype)
+    strain_now = length / rest - 1.0
+    peak = jnp.maximum(fs.lig_peak_strain, strain_now)
+    damage = F.rupture_damage(peak, p.lig_rupture_strain, p.damage_width)
+    tension, strain = F.ligament_force(length, lvel, rest, jnp.asarray(lg.stiffness, dtype) * p.lig_stiffness_scale,
+                                       p.lig_damping, p.lig_toe_strain, damage)
+    bodies += [np.full(lm.nlig, lm.lig_femur_body), np.full(lm.nlig, lm.lig_tibia_body)]
+    pts += [pf, pt]
+    frc += [tension[:, None] * u, -tension[:, None] * u]
+
+    # --- condyles on the tibial plateau and the eminence planes
+    cf, _ = _points(lm, k, np.full(2, lm.lig_femur_body), lm.condyle_local)
+    Rt = k.xmat[lm.lig_tibia_body]
+    plane_local = np.stack([lm.plateau_point, lm.plateau_point, lm.eminence_point[0], lm.eminence_point[1]])
+    normal_local = np.stack([[0, 0, 1.0], [0, 0, 1.0], lm.eminence_normal[0], lm.eminence_normal[1]])
+    which = np.array([0, 1, 0, 1])  # condyle index of each pair (medial, lateral)
+    ppt = k.xpos[lm.lig_tibia_body] + plane_local @ Rt.T
+    nrm = normal_local @ Rt.T
+    centre = cf[which]
+    pen = lm.condyle_radius - jnp.sum((centre - ppt) * nrm, -1)
+    cpt = centre - lm.condyle_radius * nrm
+    _, vc_f = _points(lm, k, np.full(4, lm.lig_femur_body), _to_local(k, lm.lig_femur_body, cpt))
+    _, vc_t = _points(lm, k, np.full(4, lm.lig_tibia_body), _to_local(k, lm.lig_tibia_body, cpt))
+    pen_rate = -jnp.sum((vc_f - vc_t) * nrm, -1)
+    fn = F.penalty_contact(pen, pen_rate, p.condyle_stiffness, p.condyle_damping)
+    bodies += [np.full(4, lm.lig_femur_body), np.full(4, lm.lig_tibia_body)]
+    pts += [cpt, cpt]
+    frc += [fn[:, None] * nrm, -fn[:, None] * nrm]
+    condyle_force = jnp.stack([fn[0] + fn[2], fn[1] + fn[3]])
+
+    # --- front-end parts against the leg segments
+    pen_fe, q, sep, dist, curves, scale = frontend_penetration(lm, k, p, fs.veh_x)
+    seg_body = np.broadcast_to(lm.segment_body, (3, 9))
+    _, vq = _points(lm, k, seg_body, _to_local(k, seg_body, q))
+    n2 = sep / jnp.maximum(dist, 1e-9)[..., None]
+    n3 = jnp.stack([n2[..., 0], jnp.zeros_like(n2[..., 0]), n2[..., 1]], -1)
+    vrel = vq - jnp.stack([fs.veh_v, 0.0 * fs.veh_v, 0.0 * fs.veh_v])
+    pen_rate_fe = -jnp.sum(vrel * n3, -1)
+    pen_max = jnp.maximum(fs.fe_pen_max, pen_fe)
+    f_el = jax.vmap(lambda pe, pm, cv, s: F.hysteresis_force(pe, pm, cv[0], cv[1] * s, p.frontend_elastic_fraction))(
+        pen_fe, pen_max, curves, scale)
+    fn_fe = jnp.where(pen_fe > 0, jnp.maximum(f_el + p.frontend_damping * pen_rate_fe, 0.0), 0.0)
+    vt_fe = vrel - jnp.sum(vrel * n3, -1, keepdims=True) * n3
+    ft_fe = F.regularized_friction(vt_fe, fn_fe, p.car_friction, float(C.FRICTION_VEL_EPS))
+    f_leg = fn_fe[..., None] * n3 + ft_fe
+    bodies.append(seg_body.reshape(-1))
+    pts.append(q.reshape(-1, 3))
+    frc.append(f_leg.reshape(-1, 3))
+    part_force_vec = jnp.sum(f_leg, axis=1)  # (3, 3)
+    part_force = F.safe_norm(part_force_vec)
+    veh_force_x = -jnp.sum(f_leg[..., 0])
+
+    # --- foot on the ground
+    if sc.setup == "standing":
+        fp, fv = _points(lm, k, np.full(4, lm.foot_body), lm.foot_points)
+        gpen = lm.foot_point_radius - fp[:, 2]
+        gn = F.penalty_contact(gpen, -fv[:, 2], float(C.GROUND_STIFFNESS), float(C.GROUND_DAMPING))
+        vt_g = fv * jnp.array([1.0, 1.0, 0.0])
+        ft_g = F.regularized_friction(vt_g, gn, p.ground_friction, float(C.FRICTION_VEL_EPS))
+        fg = ft_g + gn[:, None] * jnp.array([0.0, 0.0, 1.0])
+        bodies.append(np.full(4, lm.foot_body))
+        pts.append(fp - jnp.array([0.0, 0.0, lm.foot_point_radius]))
+        frc.append(fg)
+
+    # --- bone bending hinges (seed 000's fracturable joint, alpha = 1 until issue 3)
+    qadr = np.array([lm.mj.jnt_qposadr[lm.mj.dof_jntid[i]] for i in lm.bend_dof])
+    ang, rate = k.qpos[qadr], k.qvel[lm.bend_dof]
+    moment = F.bending_moment(ang, rate, jnp.asarray(lm.bend_stiffness) * p.bone_stiffness_scale,
+                              jnp.asarray(lm.bend_damping) * jnp.sqrt(p.bone_stiffness_scale))
+    qfrc = qfrc.at[lm.bend_dof].add(-moment)
+
+    # --- passive knee and ankle
+    kd = np.array([float(C.KNEE_TRANS_DAMPING)] * 3 + [float(C.KNEE_ROT_DAMPING)] * 3)
+    kq = _knee_qadr(lm)
+    qfrc = qfrc.at[lm.knee_dof].add(-kd * k.qvel[lm.knee_dof] - KNEE_SOFT_TISSUE_K * k.qpos[kq])
+    if len(lm.ankle_dof):
+        aq = np.array([lm.mj.jnt_qposadr[lm.mj.dof_jntid[i]] for i in lm.ankle_dof])
+        qfrc = qfrc.at[lm.ankle_dof].add(-float(C.ANKLE_STIFFNESS) * k.qpos[aq]
+                                         - float(C.ANKLE_DAMPING) * k.qvel[lm.ankle_dof])
+
+    xfrc = _accumulate(nbody, k, np.concatenate(bodies), jnp.concatenate(pts), jnp.concatenate(frc))
+    aux = dict(
+        lig_length=length, lig_strain=strain, lig_peak_strain=peak, lig_damage=damage, lig_force=tension,
+        condyle_force=condyle_force, condyle_pen=jnp.max(pen), part_force=part_force,
+        fe_pen=pen_fe, fe_pen_max=pen_max, veh_force_x=veh_force_x, section_moment=moment,
+        knee_shear=k.qpos[kq[0]], knee_bending=k.qpos[kq[4]],
+    )
+    return qfrc, xfrc, aux
+
+
+def _to_local(k: Kin, body, p):
+    """World point -> local coordinates of ``body``."""
+    body = jnp.asarray(body)
+    R = k.xmat[body]
+    return jnp.einsum("...ji,...j->...i", R, p - k.xpos[body])
+
+
+# ----------------------------------------------------------------------------------------------
+# Model per variant, initial state
+# ----------------------------------------------------------------------------------------------
+def variant_model(lm: LegModel, m: mjx.Model, p: Params) -> mjx.Model:
+    """The MJX model with the buttock mass of ``p`` (0 kg is fine at run time)."""
+    from .model import BUTTOCK_RADIUS
+    b = lm.buttock_body
+    mass = m.body_mass.at[b].set(p.butt_mass)
+    ib = 0.4 * p.butt_mass * BUTTOCK_RADIUS**2
+    inertia = m.body_inertia.at[b].set(jnp.stack([ib, ib, ib]))
+    return m.replace(body_mass=mass, body_inertia=inertia)
+
+
+def _knee_qadr(lm):
+    return np.array([lm.mj.jnt_qposadr[lm.mj.dof_jntid[i]] for i in lm.knee_dof])
+
+
+def _rot(axis: int, a):
+    c, s = jnp.cos(a), jnp.sin(a)
+    o, z = jnp.ones_like(a), jnp.zeros_like(a)
+    if axis == 0:
+        return jnp.array([[o, z, z], [z, c, -s], [z, s, c]])
+    if axis == 1:
+        return jnp.array([[c, z, s], [z, o, z], [-s, z, c]])
+    return jnp.array([[c, -s, z], [s, c, z], [z, z, o]])
+
+
+def knee_pose(q):
+    """Tibia_1 pose in its parent frame from the 6 knee DOFs, composed as MuJoCo does.
+
+    Slides x, y, z first (parent axes), then hinges x, y, z, each about the already rotated axes.
+    Returns (translation (3,), rotation (3, 3)).
+    """
+    R = _rot(0, q[3]) @ _rot(1, q[4]) @ _rot(2, q[5])
+    return q[:3], R
+
+
+def knee_energy(lm: LegModel, p: Params, q):
+    """Elastic energy (J) of the ligaments, condyle contacts and knee soft tissue at knee DOFs ``q``.
+
+    Uses the same geometry and laws as ``custom_forces`` (without damping and rupture), so its
+    minimum is the static equilibrium of the knee.  The Blankevoort energy per ligament is
+    ``l0 k e^3 / (6 e_t)`` in the toe region and continues with the linear law beyond it.
+    """
+    t, R = knee_pose(q)
+    knee = jnp.asarray(lm.lig_femur_local[0] - lm.ligaments.femur[0])  # knee centre in femur_4
+    to_f4 = lambda x: knee + t + x @ R.T  # noqa: E731  tibia_1 local -> femur_4 frame
+    lg = lm.ligaments
+    pt = to_f4(jnp.asarray(lm.lig_tibia_local))
+    length = F.safe_norm(pt - jnp.asarray(lm.lig_femur_local))
+    l0 = jnp.asarray(lg.rest_length)
+    k = jnp.asarray(lg.stiffness) * p.lig_stiffness_scale
+    et = p.lig_toe_strain
+    e = jnp.maximum(length / l0 - 1.0, 0.0)
+    toe = k * e**3 / (6 * et)
+    lin = k * (et**2 / 6 + (e**2 - et**2) / 2 - et * (e - et) / 2)
+    u_lig = jnp.sum(l0 * jnp.where(e <= et, toe, lin))
+    plane_pt = to_f4(jnp.stack([jnp.asarray(lm.plateau_point)] * 2 + [jnp.asarray(x) for x in lm.eminence_point]))
+    nrm = jnp.stack([jnp.array([0.0, 0.0, 1.0])] * 2 + [jnp.asarray(x) for x in lm.eminence_normal]) @ R.T
+    centre = jnp.asarray(lm.condyle_local)[np.array([0, 1, 0, 1])]
+    pen = jnp.maximum(lm.condyle_radius - jnp.sum((centre - plane_pt) * nrm, -1), 0.0)
+    u_con = 0.5 * p.condyle_stiffness * jnp.sum(pen**2)
+    ks = jnp.asarray(KNEE_SOFT_TISSUE_K)
+    return u_lig + u_con + 0.5 * jnp.sum(ks * q**2)
+
+
+KNEE_SOFT_TISSUE_K = np.array([float(C.KNEE_SOFT_TISSUE_TRANS)] * 3 + [float(C.KNEE_SOFT_TISSUE_ROT)] * 3)
+
+
+def settle_knee(lm: LegModel, p: Params, iters: int = 16):
+    """Knee DOFs at static equilibrium under ligament pre-tension and condyle contact.
+
+    Damped Newton iterations on ``knee_energy`` (fixed count, so it is differentiable).
+    Returns the 6 knee DOF values.
+    """
+    g = jax.grad(lambda q: knee_energy(lm, p, q))
+    h = jax.hessian(lambda q: knee_energy(lm, p, q))
+    q0 = jnp.zeros(6).at[2].set(-1e-3)
+
+    def newton(q, _):
+        H = h(q)
+        dq = -jnp.linalg.solve(H + 1e-3 * jnp.eye(6) * jnp.trace(H) / 6, g(q))
+        return q + jnp.clip(dq, -2e-3, 2e-3), None
+
+    q, _ = jax.lax.scan(newton, q0, None, length=iters)
+    return q
+
+
+class Carry(NamedTuple):
+    d: Any
+    fs: ForceState
+    peaks: dict
+    soft: dict
+    prev_v: Any        # impact-point velocity at the previous step (m/s)
+    t_rupture: Any     # (nlig,) first time peak strain >= rupture strain (s), inf if none
+    lig_l_init: Any    # (nlig,) initial ligament lengths (m)
+
+
+def _impact_point(lm: LegModel, p: Params):
+    """Tibia piece and local point at bumper height (for the tibia acceleration)."""
+    an = lm.anthro
+    piece_len = an.shank_length * 0.2
+    depth = an.knee_height - p.bumper_height
+    idx = jnp.clip(jnp.floor(depth / piece_len), 0, 4).astype(jnp.int32)
+    local_z = jnp.clip(-(depth - idx * piece_len), -piece_len, 0.0)
+    body = jnp.asarray(lm.segment_body[4:])[idx]
+    return body, jnp.stack([0.0 * local_z, 0.0 * local_z, local_z])
+
+
+def initial_carry(lm: LegModel, sc: Scenario, m: mjx.Model, p: Params) -> Carry:
+    """State at t = 0: knee settled, leg (isolated) or vehicle (standing) at ``p.speed``."""
+    d = mjx.make_data(m)
+    d = d.replace(qpos=d.qpos.at[_knee_qadr(lm)].set(settle_knee(lm, p).astype(d.qpos.dtype)))
+    dtype = d.qpos.dtype
+    if sc.setup == "isolated":
+        d = d.replace(qvel=d.qvel.at[0].set(-p.speed))
+        veh_v = jnp.zeros((), dtype)
+    else:
+        veh_v = jnp.asarray(p.speed, dtype)
+    d = mjx.fwd_position(m, d)
+    d = mjx.fwd_velocity(m, d)
+    k = kin_from_mjx(d)
+    pen0, *_ = frontend_penetration(lm, k, p, jnp.asarray(0.0, dtype))
+    veh_x0 = -(jnp.max(pen0) + float(C.INITIAL_GAP))
+    pf, _ = _points(lm, k, np.full(lm.nlig, lm.lig_femur_body), lm.lig_femur_local)
+    pt, _ = _points(lm, k, np.full(lm.nlig, lm.lig_tibia_body), lm.lig_tibia_local)
+    l_init = F.safe_norm(pt - pf)
+    strain0 = l_init / jnp.asarray(lm.ligaments.rest_length, dtype) - 1.0
+    fs = ForceState(jnp.asarray(veh_x0, dtype), veh_v, jnp.zeros((3, 9), dtype), strain0)
+    z = functools.partial(jnp.zeros, dtype=dtype)
+    peaks = dict(part_force=z(3), section_moment=z(7), lig_elongation=z(lm.nlig), lig_strain=strain0,
+                 condyle_force=z(2), tibia_accel=z(()), knee_shear=z(()), knee_bending=z(()),
+                 max_speed=z(()), condyle_pen=z(()), fe_pen=z(()))
+    ninf = -jnp.inf
+    soft = dict(section_moment=jnp.full(7, ninf, dtype), lig_elongation=jnp.full(lm.nlig, ninf, dtype),
+                part_force=jnp.full(3, ninf, dtype))
+    body, local = _impact_point(lm, p)
+    _, v0 = _points(lm, k, body, local)
+    return Carry(d, fs, peaks, soft, v0, jnp.full(lm.nlig, jnp.inf, dtype), l_init)
+
+
+def physics_step(lm: LegModel, sc: Scenario, m: mjx.Model, p: Params, d: mjx.Data, fs: ForceState):
+    """Advance ``d`` by one step with the custom forces; returns (d_new, fs_new, aux, kin_at_t)."""
+    inv_mass = 0.0 if sc.setup == "isolated" else 1.0 / p.vehicle_mass
+    d = mjx.fwd_position(m, d)
+    d = mjx.fwd_velocity(m, d)
+    k = kin_from_mjx(d)
+    qfrc, xfrc, aux = custom_forces(lm, sc, p, k, fs)
+    d = d.replace(qfrc_applied=qfrc, xfrc_applied=xfrc)
+    d = mjx.fwd_actuation(m, d)
+    d = mjx.fwd_acceleration(m, d)
+    d = d.replace(qacc=d.qacc_smooth)
+    d = mjx.euler(m, d)
+    veh_v = fs.veh_v + aux["veh_force_x"] * inv_mass * sc.timestep
+    veh_x = fs.veh_x + veh_v * sc.timestep
+    return d, ForceState(veh_x, veh_v, aux["fe_pen_max"], aux["lig_peak_strain"]), aux, k
+
+
+def make_step(lm: LegModel, sc: Scenario, m: mjx.Model, p: Params):
+    """One integration step ``carry -> (carry, channels)``; channels are those at time t."""
+    dt = sc.timestep
+    body_imp, local_imp = _impact_point(lm, p)
+    T = SOFT_PEAK_TEMPERATURE
+
+    def step(c: Carry, _):
+        t = c.d.time
+        d, fs, aux, k = physics_step(lm, sc, m, p, c.d, c.fs)
+        _, v_imp = _points(lm, k, body_imp, local_imp)
+        acc_x = (v_imp[0] - c.prev_v[0]) / dt
+        elong = aux["lig_length"] - c.lig_l_init
+        pk = c.peaks
+        # elongation peak frozen at rupture: it only grows while the ligament is intact
+        grow = (1.0 - aux["lig_damage"]) * jnp.maximum(elong - pk["lig_elongation"], 0.0)
+        lig_elong_pk = pk["lig_elongation"] + grow
+        peaks = dict(
+            part_force=jnp.maximum(pk["part_force"], aux["part_force"]),
+            section_moment=jnp.maximum(pk["section_moment"], jnp.abs(aux["section_moment"])),
+            lig_elongation=lig_elong_pk,
+            lig_strain=aux["lig_peak_strain"],
+            condyle_force=jnp.maximum(pk["condyle_force"], aux["condyle_force"]),
+            tibia_accel=jnp.maximum(pk["tibia_accel"], jnp.abs(acc_x)),
+            knee_shear=jnp.maximum(pk["knee_shear"], jnp.abs(aux["knee_shear"])),
+            knee_bending=jnp.maximum(pk["knee_bending"], jnp.abs(aux["knee_bending"])),
+            max_speed=jnp.maximum(pk["max_speed"], jnp.max(jnp.abs(d.qvel))),
+            condyle_pen=jnp.maximum(pk["condyle_pen"], aux["condyle_pen"]),
+            fe_pen=jnp.maximum(pk["fe_pen"], jnp.max(aux["fe_pen"])),
+        )
+        soft = dict(
+            section_moment=_lse(c.soft["section_moment"], jnp.abs(aux["section_moment"]), T["moment"]),
+            lig_elongation=_lse(c.soft["lig_elongation"], lig_elong_pk, T["elongation"]),
+            part_force=_lse(c.soft["part_force"], aux["part_force"], T["force"]),
+        )
+        crossed = (aux["lig_peak_strain"] >= p.lig_rupture_strain) & jnp.isinf(c.t_rupture)
+        t_rup = jnp.where(crossed, t, c.t_rupture)
+        ch = dict(part_force=aux["part_force"], section_moment=aux["section_moment"],
+                  lig_strain=aux["lig_strain"], lig_elongation=elong, lig_force=aux["lig_force"],
+                  lig_damage=aux["lig_damage"], condyle_force=aux["condyle_force"],
+                  knee_shear=aux["knee_shear"], knee_bending=aux["knee_bending"], tibia_accel=acc_x,
+                  vehicle_x=c.fs.veh_x, qpos=k.qpos, xpos=k.xpos)
+        rec = {name: ch[name] for name in sc.record}
+        rec["time"] = t
+        return Carry(d, fs, peaks, soft, v_imp, t_rup, c.lig_l_init), rec
+
+    return step
+
+
+def finalize(lm: LegModel, c: Carry) -> dict:
+    """Scalar metrics (SI) of one variant from the final carry."""
+    T = SOFT_PEAK_TEMPERATURE
+    pk = c.peaks
+    out = {}
+    for i, part in enumerate(("bumper", "ble", "lbs")):
+        out[f"{part}_force"] = pk["part_force"][i]
+        out[f"soft_{part}_force"] = T["force"] * c.soft["part_force"][i]
+    from .model import SECTIONS
+    for i, s in enumerate(SECTIONS):
+        out[f"{s}_moment"] = pk["section_moment"][i]
+        out[f"soft_{s}_moment"] = T["moment"] * c.soft["section_moment"][i]
+    for i, n in enumerate(lm.ligaments.names):
+        key = n.lower()
+        out[f"{key}_elongation"] = pk["lig_elongation"][i]
+        out[f"soft_{key}_elongation"] = T["elongation"] * c.soft["lig_elongation"][i]
+        out[f"{key}_strain"] = pk["lig_strain"][i]
+        out[f"{key}_rupture_time"] = c.t_rupture[i]
+    out["condyle_medial_force"] = pk["condyle_force"][0]
+    out["condyle_lateral_force"] = pk["condyle_force"][1]
+    out["tibia_accel"] = pk["tibia_accel"]
+    out["knee_shear"] = pk["knee_shear"]
+    out["knee_bending"] = pk["knee_bending"]
+    out["max_speed"] = pk["max_speed"]
+    out["max_condyle_penetration"] = pk["condyle_pen"]
+    out["max_frontend_penetration"] = pk["fe_pen"]
+    return out
+
+
+def _lse(acc, x, tau):
+    return jnp.logaddexp(acc, x / tau)
+
+
+def run_one(lm: LegModel, sc: Scenario, m0: mjx.Model, p: Params):
+    """Full rollout of one variant: (metrics dict, records dict)."""
+    m = variant_model(lm, m0, p)
+    c0 = initial_carry(lm, sc, m, p)
+    step = make_step(lm, sc, m, p)
+    step = jax.checkpoint(step)
+
+    def chunk(c, _):
+        c, recs = jax.lax.scan(step, c, None, length=sc.record_every)
+        return c, jax.tree_util.tree_map(lambda x: x[0], recs)
+
+    cN, recs = jax.lax.scan(chunk, c0, None, length=sc.nrec)
+    return finalize(lm, cN), recs
+
+
+@functools.lru_cache(maxsize=32)
+def compiled_rollout(sc: Scenario):
+    """``jit(vmap(run_one))`` for a scenario; cached, so chunks of one scenario never recompile."""
+    lm = sc.model()
+    m0 = mjx.put_model(lm.mj, impl="jax")
+
+    def batched(p: Params):
+        TRACE_COUNT["rollout"] += 1
+        return jax.vmap(lambda pp: run_one(lm, sc, m0, pp))(p)
+
+    return jax.jit(batched)

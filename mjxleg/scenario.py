@@ -1,0 +1,97 @@
+"""``Scenario``: the static, hashable structure of a simulation.
+
+Changing a Scenario field recompiles; changing a ``Params`` leaf never does.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from . import constants as C
+from . import model as model_lib
+from .errors import ParamError
+
+SETUPS = ("isolated", "standing")
+CHANNELS = {
+    "part_force": "contact force magnitude per front-end part (bumper, ble, lbs) [N]",
+    "section_moment": "bending moment at the 7 bone sections [N m]",
+    "lig_strain": "strain of each ligament [-]",
+    "lig_elongation": "elongation of each ligament from its initial length [m]",
+    "lig_force": "tension of each ligament [N]",
+    "lig_damage": "rupture damage of each ligament [0-1]",
+    "condyle_force": "condyle contact force, medial and lateral [N]",
+    "knee_shear": "knee shear displacement, tibia relative to femur, +x [m]",
+    "knee_bending": "knee bending angle, valgus positive [rad]",
+    "tibia_accel": "tibia acceleration at bumper level, impact direction [m/s^2]",
+    "vehicle_x": "position of the bumper face [m]",
+    "qpos": "generalised positions",
+    "xpos": "body positions [m]",
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class Scenario:
+    """Static structure of one simulation.
+
+    Attributes:
+      anthropometry: ``"us50m"`` or ``"cn50m"`` (``constants.ANTHROPOMETRIES``).
+      setup: ``"isolated"`` (seed 004: limb + buttock launched at the fixed front-end, no ground)
+        or ``"standing"`` (vehicle moving, limb standing on the ground with friction and gravity).
+      frontend: front-end preset giving the default heights and curves (``constants.FRONTENDS``).
+      ligament_set: ``"wittek2000"`` (seed 002) or ``"lenhart2015"``.
+      ankle_locked: weld the foot to the tibia.
+      timestep: s.   duration: s.
+      record: channels to record (keys of ``CHANNELS``).
+      record_every: record every this many steps.
+    """
+
+    anthropometry: str = "us50m"
+    setup: str = "isolated"
+    frontend: str = "shape1"
+    ligament_set: str = "wittek2000"
+    ankle_locked: bool = False
+    timestep: float = float(C.DEFAULT_TIMESTEP)
+    duration: float = float(C.DEFAULT_DURATION)
+    record: tuple = ()
+    record_every: int = 10
+
+    def __post_init__(self):
+        if self.anthropometry not in C.ANTHROPOMETRIES:
+            raise ParamError(f"anthropometry must be one of {sorted(C.ANTHROPOMETRIES)}, got {self.anthropometry!r}")
+        if self.setup not in SETUPS:
+            raise ParamError(f"setup must be one of {SETUPS}, got {self.setup!r}")
+        if self.frontend not in C.FRONTENDS:
+            raise ParamError(f"frontend must be one of {sorted(C.FRONTENDS)}, got {self.frontend!r}")
+        if self.ligament_set not in ("wittek2000", "lenhart2015"):
+            raise ParamError(f"ligament_set must be 'wittek2000' or 'lenhart2015', got {self.ligament_set!r}")
+        if not (isinstance(self.timestep, (int, float)) and 1e-6 <= self.timestep <= 1e-3):
+            raise ParamError(f"timestep must be in [1e-6, 1e-3] s, got {self.timestep!r}")
+        if not (isinstance(self.duration, (int, float)) and 0 < self.duration <= 1.0):
+            raise ParamError(f"duration must be in (0, 1] s, got {self.duration!r}")
+        if not isinstance(self.record, tuple):
+            object.__setattr__(self, "record", tuple(self.record))
+        for ch in self.record:
+            if ch not in CHANNELS:
+                raise ParamError(f"unknown record channel {ch!r}; known: {', '.join(CHANNELS)}")
+        if not (isinstance(self.record_every, int) and 1 <= self.record_every <= self.nstep):
+            raise ParamError(f"record_every must be an integer in [1, {self.nstep}], got {self.record_every!r}")
+
+    @property
+    def nstep(self) -> int:
+        """Number of integration steps, rounded up to a whole number of record intervals."""
+        n = int(math.ceil(self.duration / self.timestep - 1e-9))
+        k = self.record_every if isinstance(self.record_every, int) and self.record_every > 0 else 1
+        return int(math.ceil(n / k) * k)
+
+    @property
+    def nrec(self) -> int:
+        return self.nstep // self.record_every
+
+    def model(self) -> model_lib.LegModel:
+        return model_lib.build(self.anthropometry, self.ligament_set, self.ankle_locked, self.frontend,
+                               float(self.timestep))
+
+    @property
+    def hip_height(self) -> float:
+        return C.ANTHROPOMETRIES[self.anthropometry].hip_height
