@@ -69,7 +69,12 @@ KNEE_SOFT_TISSUE_TRANS = _c(
     "translations (20 N/mm, ~5 % of one ligament); keeps a knee whose ligaments have all ruptured together")
 KNEE_SOFT_TISSUE_ROT = _c(
     20.0, "N m/rad",
-    "ASSUMPTION: same soft-tissue restraint on the three knee rotations")
+    "ASSUMPTION: same soft-tissue restraint on the three knee rotations (linear part)")
+KNEE_SOFT_TISSUE_ROT3 = _c(
+    500.0, "N m/rad^3",
+    "ASSUMPTION: cubic hardening of the knee soft tissue (skin, pes anserinus, gastrocnemius): 82 N m at 30 deg, "
+    "600 N m at 60 deg; bounds the bending of a knee whose ligaments have all ruptured. Calibrate against "
+    "post-rupture PMHS bending angles (seed 002 Fig. 16) before trusting results after rupture")
 KNEE_TRANS_DAMPING = _c(
     20.0, "N s/m",
     "ASSUMPTION: small passive damping of the three knee translations, for numerical regularity")
@@ -154,7 +159,7 @@ CN50M = Anthropometry(
     name="cn50m",
     body_mass=_CN_BODY, stature=1.713,
     knee_height=0.442,
-    thigh_length=0.4222 * _CN_SCALE, shank_length=0.4340 * _CN_SCALE,
+    thigh_length=0.4222 * 1.713 / 1.741, shank_length=0.4340 * _CN_SCALE,
     foot_length=0.2581 * _CN_SCALE,
     thigh_mass=0.1416 * _CN_BODY, shank_mass=0.0433 * _CN_BODY, foot_mass=0.0137 * _CN_BODY,
     thigh_com=0.4095, shank_com=0.4459, foot_com=0.4415,

@@ -118,9 +118,11 @@ def regularized_friction(v_t: jax.Array, normal: jax.Array, mu, v_eps) -> jax.Ar
       Friction force (..., 3), N.
     """
     speed = safe_norm(v_t)
-    ok = speed > 0.0
-    direction = jnp.where(ok[..., None], v_t / jnp.where(ok, speed, 1.0)[..., None], 0.0)
-    return -(mu * normal * jnp.tanh(speed / v_eps))[..., None] * direction
+    x = speed / v_eps
+    small = x < 1e-3
+    xs = jnp.where(small, 1.0, x)
+    ratio = jnp.where(small, 1.0 - x * x / 3.0, jnp.tanh(xs) / xs) / v_eps  # tanh(s/eps)/s, smooth at 0
+    return -(mu * normal * ratio)[..., None] * v_t
 
 
 def bending_moment(angle, rate, stiffness, damping, alpha=1.0):

@@ -10,7 +10,7 @@ Bodies, proximal to distal::
       femur_2  hinge femur_up      (lateral bending, axis y, at the Femur-up section)
         femur_3  hinge femur_mid
           femur_4  hinge femur_low   (carries the femoral condyles and ligament sites)
-            tibia_1  knee: slide x, y, z + hinge x (flexion), y (valgus), z (axial)
+            tibia_1  knee: slide x, y, z + hinge y (valgus), x (flexion), z (axial)
               tibia_2  hinge tibia_up
                 tibia_3  hinge tibia_midup
                   tibia_4  hinge tibia_midlow
@@ -41,7 +41,7 @@ FEMUR_BODIES = ("femur_1", "femur_2", "femur_3", "femur_4")
 TIBIA_BODIES = ("tibia_1", "tibia_2", "tibia_3", "tibia_4", "tibia_5")
 SEGMENT_BODIES = FEMUR_BODIES + TIBIA_BODIES
 SECTIONS = tuple(C.FEMUR_SECTIONS) + tuple(C.TIBIA_SECTIONS)
-KNEE_JOINTS = ("knee_tx", "knee_ty", "knee_tz", "knee_flex", "knee_valgus", "knee_rot")
+KNEE_JOINTS = ("knee_tx", "knee_ty", "knee_tz", "knee_valgus", "knee_flex", "knee_rot")
 ANKLE_JOINTS = ("ankle_flex", "ankle_inv")
 FRONTEND_PARTS = ("bumper", "ble", "lbs")
 BUTTOCK_COMPILE_MASS = 1.0  # kg; replaced at run time by Params.butt_mass (0 kg works then)
@@ -234,7 +234,7 @@ def build(anthropometry: str = "us50m", ligament_set: str = "wittek2000", ankle_
         mi, ci, inert, li = tib[i]
         if i == 0:
             joints = [_slide("knee_tx", (1, 0, 0)), _slide("knee_ty", (0, 1, 0)), _slide("knee_tz", (0, 0, 1)),
-                      _hinge("knee_flex", (1, 0, 0)), _hinge("knee_valgus", (0, 1, 0)),
+                      _hinge("knee_valgus", (0, 1, 0)), _hinge("knee_flex", (1, 0, 0)),
                       _hinge("knee_rot", (0, 0, 1))]
             pos = (0, 0, -fem[-1][3])
             sites = "".join(f'<site name="{n}_tib" pos="{_fmt(lig.tibia[j])}" size="0.002"/>'
@@ -284,11 +284,12 @@ def build(anthropometry: str = "us50m", ligament_set: str = "wittek2000", ankle_
         h = getattr(fe, f"{part}_height")
         r = getattr(fe, f"{part}_radius")
         sb = 0.0 if part == "bumper" else getattr(fe, f"{part}_setback")
-        veh_geoms += (f'<geom name="{part}" type="capsule" fromto="{-sb - r:.6g} -0.4 {h:.6g} {-sb - r:.6g} 0.4 {h:.6g}" '
+        x = -sb - r
+        veh_geoms += (f'<geom name="{part}" type="capsule" fromto="{x:.6g} -0.4 {h:.6g} {x:.6g} 0.4 {h:.6g}" '
                       f'size="{r}" contype="0" conaffinity="0" rgba="0.3 0.3 0.35 1"/>')
     tendons = "".join(
-        f'<spatial name="{n}" width="0.0015" rgba="0.8 0.2 0.2 1"><site site="{n}_fem"/><site site="{n}_tib"/></spatial>'
-        for n in lig.names)
+        f'<spatial name="{n}" width="0.0015" rgba="0.8 0.2 0.2 1">'
+        f'<site site="{n}_fem"/><site site="{n}_tib"/></spatial>' for n in lig.names)
     xml = f"""<mujoco model="mjxleg_{anthropometry}">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{timestep:.6g}" gravity="0 0 {-float(C.G0):.6g}" integrator="Euler">
@@ -298,7 +299,9 @@ def build(anthropometry: str = "us50m", ligament_set: str = "wittek2000", ankle_
   <worldbody>
     <light pos="0 -2 3" dir="0 0.6 -0.8"/>
     <geom name="ground" type="plane" size="3 3 0.1" contype="0" conaffinity="0" rgba="0.8 0.8 0.8 1"/>
-    <body name="vehicle" mocap="true" pos="-0.2 0 0"><inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/>{veh_geoms}</body>
+    <body name="vehicle" mocap="true" pos="-0.2 0 0">
+      <inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/>{veh_geoms}
+    </body>
     {body}
   </worldbody>
   <tendon>{tendons}</tendon>

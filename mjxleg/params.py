@@ -55,7 +55,14 @@ class Params:
         unknown = set(kw) - set(FIELDS)
         if unknown:
             raise ParamError(f"unknown parameter {sorted(unknown)[0]!r}; known: {', '.join(FIELDS)}")
-        return dataclasses.replace(self, **{k: jnp.asarray(v) for k, v in kw.items()})
+        vals = {}
+        for k, v in kw.items():
+            try:
+                arr = np.asarray(v, dtype=float) if not isinstance(v, jax.Array) else v
+            except (TypeError, ValueError):
+                raise ParamError(f"{k} must be a number or an array of numbers, got {v!r}") from None
+            vals[k] = jnp.asarray(arr)
+        return dataclasses.replace(self, **vals)
 
     def as_dict(self) -> dict:
         return {f: getattr(self, f) for f in FIELDS}
@@ -118,10 +125,15 @@ def default_params(frontend: str = "shape1") -> Params:
     )
 
 
+# The bumper and the lower stiffener must strike the limb below the hip; the BLE may sit higher
+# (seed 004 Fig. 15: the buttock meets the Shape 3 BLE).
+HIP_BOUNDED = ("bumper_height", "lbs_height")
+
+
 def _check_scalar(name: str, value, hip_height: float | None) -> None:
     lo, hi, unit, incl = RANGES[name]
     arr = np.asarray(value, dtype=float)
-    if name in ("bumper_height", "ble_height", "lbs_height") and hip_height is not None:
+    if name in HIP_BOUNDED and hip_height is not None:
         hi = min(hi, hip_height)
     allowed = f"{'[' if incl else '('}{lo:g}, {hi:g}] {unit}"
     if not np.all(np.isfinite(arr)):
@@ -131,7 +143,7 @@ def _check_scalar(name: str, value, hip_height: float | None) -> None:
     if np.any(bad):
         v = arr.ravel()[bad.ravel()][0]
         extra = " (the front-end part would be above the hip)" if (
-            hip_height is not None and name.endswith("_height") and v > hip_height) else ""
+            hip_height is not None and name in HIP_BOUNDED and v > hip_height) else ""
         raise ParamError(f"{name} = {v:g} {unit} is out of range{extra}; allowed range {allowed}")
 
 
@@ -145,7 +157,7 @@ def validate(params: Params, hip_height: float | None = None) -> Params:
         _check_scalar(name, getattr(params, name), hip_height)
     for name in CURVE_FIELDS:
         curve = np.asarray(getattr(params, name), dtype=float)
-        if curve.shape[-2] != 2 or curve.shape[-1] < 2:
+        if curve.ndim < 2 or curve.shape[-2] != 2 or curve.shape[-1] < 2:
             raise ParamError(f"{name} must have shape (2, n>=2): penetration [m], force [N]; got {curve.shape}")
         if not np.all(np.isfinite(curve)):
             raise ParamError(f"{name} must be finite")

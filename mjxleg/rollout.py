@@ -15,7 +15,6 @@ The same ``custom_forces`` function is used by the MuJoCo C reference in the tes
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 from typing import Any, NamedTuple
 
@@ -27,6 +26,7 @@ from mujoco import mjx
 
 from . import constants as C
 from . import forces as F
+from . import metrics as M
 from .model import LegModel
 from .params import Params
 from .scenario import Scenario
@@ -156,7 +156,7 @@ def custom_forces(lm: LegModel, sc: Scenario, p: Params, k: Kin, fs: ForceState)
     bodies += [np.full(4, lm.lig_femur_body), np.full(4, lm.lig_tibia_body)]
     pts += [cpt, cpt]
     frc += [fn[:, None] * nrm, -fn[:, None] * nrm]
-    condyle_force = jnp.stack([fn[0] + fn[2], fn[1] + fn[3]])
+    condyle_force = M.condyle_forces(fn)
 
     # --- front-end parts against the leg segments
     pen_fe, q, sep, dist, curves, scale = frontend_penetration(lm, k, p, fs.veh_x)
@@ -200,9 +200,8 @@ def custom_forces(lm: LegModel, sc: Scenario, p: Params, k: Kin, fs: ForceState)
     qfrc = qfrc.at[lm.bend_dof].add(-moment)
 
     # --- passive knee and ankle
-    kd = np.array([float(C.KNEE_TRANS_DAMPING)] * 3 + [float(C.KNEE_ROT_DAMPING)] * 3)
     kq = _knee_qadr(lm)
-    qfrc = qfrc.at[lm.knee_dof].add(-kd * k.qvel[lm.knee_dof] - KNEE_SOFT_TISSUE_K * k.qpos[kq])
+    qfrc = qfrc.at[lm.knee_dof].add(knee_soft_tissue(k.qpos[kq], k.qvel[lm.knee_dof]))
     if len(lm.ankle_dof):
         aq = np.array([lm.mj.jnt_qposadr[lm.mj.dof_jntid[i]] for i in lm.ankle_dof])
         qfrc = qfrc.at[lm.ankle_dof].add(-float(C.ANKLE_STIFFNESS) * k.qpos[aq]
@@ -213,7 +212,7 @@ def custom_forces(lm: LegModel, sc: Scenario, p: Params, k: Kin, fs: ForceState)
         lig_length=length, lig_strain=strain, lig_peak_strain=peak, lig_damage=damage, lig_force=tension,
         condyle_force=condyle_force, condyle_pen=jnp.max(pen), part_force=part_force,
         fe_pen=pen_fe, fe_pen_max=pen_max, veh_force_x=veh_force_x, section_moment=moment,
-        knee_shear=k.qpos[kq[0]], knee_bending=k.qpos[kq[4]],
+        **dict(zip(("knee_shear", "knee_bending"), M.knee_shear_and_bending(k.qpos[kq]))),
     )
     return qfrc, xfrc, aux
 
@@ -255,10 +254,12 @@ def _rot(axis: int, a):
 def knee_pose(q):
     """Tibia_1 pose in its parent frame from the 6 knee DOFs, composed as MuJoCo does.
 
-    Slides x, y, z first (parent axes), then hinges x, y, z, each about the already rotated axes.
+    Slides x, y, z first (parent axes), then hinges y (valgus), x (flexion), z (axial), each about
+    the already rotated axes.  Valgus comes first so that the Euler-angle singularity sits at
+    90 deg of flexion, far from what a lateral impact does in 50 ms.
     Returns (translation (3,), rotation (3, 3)).
     """
-    R = _rot(0, q[3]) @ _rot(1, q[4]) @ _rot(2, q[5])
+    R = _rot(1, q[3]) @ _rot(0, q[4]) @ _rot(2, q[5])
     return q[:3], R
 
 
@@ -288,29 +289,53 @@ def knee_energy(lm: LegModel, p: Params, q):
     pen = jnp.maximum(lm.condyle_radius - jnp.sum((centre - plane_pt) * nrm, -1), 0.0)
     u_con = 0.5 * p.condyle_stiffness * jnp.sum(pen**2)
     ks = jnp.asarray(KNEE_SOFT_TISSUE_K)
-    return u_lig + u_con + 0.5 * jnp.sum(ks * q**2)
+    k3 = jnp.asarray(KNEE_SOFT_TISSUE_K3)
+    return u_lig + u_con + jnp.sum(0.5 * ks * q**2 + 0.25 * k3 * q**4)
 
 
 KNEE_SOFT_TISSUE_K = np.array([float(C.KNEE_SOFT_TISSUE_TRANS)] * 3 + [float(C.KNEE_SOFT_TISSUE_ROT)] * 3)
+KNEE_SOFT_TISSUE_K3 = np.array([0.0] * 3 + [float(C.KNEE_SOFT_TISSUE_ROT3)] * 3)
 
 
-def settle_knee(lm: LegModel, p: Params, iters: int = 16):
+def knee_soft_tissue(q, qd):
+    """Generalised force of the soft tissue crossing the knee: ``-(k q + k3 q^3) - c qd`` per DOF."""
+    kd = np.array([float(C.KNEE_TRANS_DAMPING)] * 3 + [float(C.KNEE_ROT_DAMPING)] * 3)
+    return -(KNEE_SOFT_TISSUE_K * q + KNEE_SOFT_TISSUE_K3 * q**3) - kd * qd
+
+
+SETTLE_DOFS = np.array([0, 1, 2, 3, 5])  # knee DOFs solved for; flexion stays at the straight pose
+
+
+def settle_knee(lm: LegModel, p: Params, iters: int = 30):
     """Knee DOFs at static equilibrium under ligament pre-tension and condyle contact.
 
-    Damped Newton iterations on ``knee_energy`` (fixed count, so it is differentiable).
+    Newton iterations on ``knee_energy`` over the three translations, valgus and axial rotation;
+    derivatives with respect to ``p`` come from the implicit function theorem
+    (``jax.lax.custom_root``), not from unrolling the iterations.  Flexion is a mechanism of the knee (only muscles
+    set it), so it stays at the straight standing pose of the seeds.
     Returns the 6 knee DOF values.
     """
-    g = jax.grad(lambda q: knee_energy(lm, p, q))
-    h = jax.hessian(lambda q: knee_energy(lm, p, q))
-    q0 = jnp.zeros(6).at[2].set(-1e-3)
+    def energy(x):
+        return knee_energy(lm, p, jnp.zeros(6, x.dtype).at[SETTLE_DOFS].set(x))
 
-    def newton(q, _):
-        H = h(q)
-        dq = -jnp.linalg.solve(H + 1e-3 * jnp.eye(6) * jnp.trace(H) / 6, g(q))
-        return q + jnp.clip(dq, -2e-3, 2e-3), None
+    g = jax.grad(energy)
+    h = jax.hessian(energy)
 
-    q, _ = jax.lax.scan(newton, q0, None, length=iters)
-    return q
+    def newton_solve(grad_fn, x0):
+        def newton(x, _):
+            H = h(x)
+            dx = -jnp.linalg.solve(H + 1e-9 * jnp.eye(len(x)) * jnp.trace(H), grad_fn(x))
+            return x + jnp.clip(dx, -2e-3, 2e-3), None
+
+        x, _ = jax.lax.scan(newton, x0, None, length=iters)
+        return x
+
+    def tangent_solve(lin, y):  # implicit-function derivative: one solve with the Hessian
+        return jnp.linalg.solve(jax.jacfwd(lin)(y), y)
+
+    x0 = jnp.zeros(len(SETTLE_DOFS)).at[2].set(-1e-3)
+    x = jax.lax.custom_root(g, x0, newton_solve, tangent_solve)
+    return jnp.zeros(6, x.dtype).at[SETTLE_DOFS].set(x)
 
 
 class Carry(NamedTuple):
@@ -393,32 +418,30 @@ def make_step(lm: LegModel, sc: Scenario, m: mjx.Model, p: Params):
         t = c.d.time
         d, fs, aux, k = physics_step(lm, sc, m, p, c.d, c.fs)
         _, v_imp = _points(lm, k, body_imp, local_imp)
-        acc_x = (v_imp[0] - c.prev_v[0]) / dt
+        acc_x = M.acceleration(v_imp[0], c.prev_v[0], dt)
         elong = aux["lig_length"] - c.lig_l_init
+        damage_prev = F.rupture_damage(c.fs.lig_peak_strain, p.lig_rupture_strain, p.damage_width)
         pk = c.peaks
-        # elongation peak frozen at rupture: it only grows while the ligament is intact
-        grow = (1.0 - aux["lig_damage"]) * jnp.maximum(elong - pk["lig_elongation"], 0.0)
-        lig_elong_pk = pk["lig_elongation"] + grow
         peaks = dict(
-            part_force=jnp.maximum(pk["part_force"], aux["part_force"]),
-            section_moment=jnp.maximum(pk["section_moment"], jnp.abs(aux["section_moment"])),
-            lig_elongation=lig_elong_pk,
+            part_force=M.update_peak(pk["part_force"], aux["part_force"]),
+            section_moment=M.update_peak(pk["section_moment"], aux["section_moment"]),
+            # gated by the damage *before* this step, so the step at which rupture happens counts
+            lig_elongation=M.update_peak_until_rupture(pk["lig_elongation"], elong, damage_prev),
             lig_strain=aux["lig_peak_strain"],
-            condyle_force=jnp.maximum(pk["condyle_force"], aux["condyle_force"]),
-            tibia_accel=jnp.maximum(pk["tibia_accel"], jnp.abs(acc_x)),
-            knee_shear=jnp.maximum(pk["knee_shear"], jnp.abs(aux["knee_shear"])),
-            knee_bending=jnp.maximum(pk["knee_bending"], jnp.abs(aux["knee_bending"])),
-            max_speed=jnp.maximum(pk["max_speed"], jnp.max(jnp.abs(d.qvel))),
+            condyle_force=M.update_peak(pk["condyle_force"], aux["condyle_force"]),
+            tibia_accel=M.update_peak(pk["tibia_accel"], acc_x),
+            knee_shear=M.update_peak(pk["knee_shear"], aux["knee_shear"]),
+            knee_bending=M.update_peak(pk["knee_bending"], aux["knee_bending"]),
+            max_speed=M.update_peak(pk["max_speed"], jnp.max(jnp.abs(d.qvel))),
             condyle_pen=jnp.maximum(pk["condyle_pen"], aux["condyle_pen"]),
             fe_pen=jnp.maximum(pk["fe_pen"], jnp.max(aux["fe_pen"])),
         )
         soft = dict(
-            section_moment=_lse(c.soft["section_moment"], jnp.abs(aux["section_moment"]), T["moment"]),
-            lig_elongation=_lse(c.soft["lig_elongation"], lig_elong_pk, T["elongation"]),
-            part_force=_lse(c.soft["part_force"], aux["part_force"], T["force"]),
+            section_moment=M.update_soft_peak(c.soft["section_moment"], jnp.abs(aux["section_moment"]), T["moment"]),
+            lig_elongation=M.update_soft_peak(c.soft["lig_elongation"], peaks["lig_elongation"], T["elongation"]),
+            part_force=M.update_soft_peak(c.soft["part_force"], aux["part_force"], T["force"]),
         )
-        crossed = (aux["lig_peak_strain"] >= p.lig_rupture_strain) & jnp.isinf(c.t_rupture)
-        t_rup = jnp.where(crossed, t, c.t_rupture)
+        t_rup = M.update_rupture_time(c.t_rupture, aux["lig_peak_strain"], p.lig_rupture_strain, t)
         ch = dict(part_force=aux["part_force"], section_moment=aux["section_moment"],
                   lig_strain=aux["lig_strain"], lig_elongation=elong, lig_force=aux["lig_force"],
                   lig_damage=aux["lig_damage"], condyle_force=aux["condyle_force"],
@@ -443,11 +466,14 @@ def finalize(lm: LegModel, c: Carry) -> dict:
     for i, s in enumerate(SECTIONS):
         out[f"{s}_moment"] = pk["section_moment"][i]
         out[f"soft_{s}_moment"] = T["moment"] * c.soft["section_moment"][i]
+    # strain reported as seed 004 reads elongation: at rupture, or the maximum if intact
+    strain_rep = M.strain_at_rupture_or_max(c.lig_l_init, pk["lig_elongation"], jnp.asarray(lm.ligaments.rest_length))
     for i, n in enumerate(lm.ligaments.names):
         key = n.lower()
         out[f"{key}_elongation"] = pk["lig_elongation"][i]
         out[f"soft_{key}_elongation"] = T["elongation"] * c.soft["lig_elongation"][i]
-        out[f"{key}_strain"] = pk["lig_strain"][i]
+        out[f"{key}_strain"] = strain_rep[i]
+        out[f"{key}_peak_strain"] = pk["lig_strain"][i]
         out[f"{key}_rupture_time"] = c.t_rupture[i]
     out["condyle_medial_force"] = pk["condyle_force"][0]
     out["condyle_lateral_force"] = pk["condyle_force"][1]
@@ -460,16 +486,18 @@ def finalize(lm: LegModel, c: Carry) -> dict:
     return out
 
 
-def _lse(acc, x, tau):
-    return jnp.logaddexp(acc, x / tau)
+def run_one(lm: LegModel, sc: Scenario, m0: mjx.Model, p: Params, checkpoint: bool = False):
+    """Full rollout of one variant: (metrics dict, records dict).
 
-
-def run_one(lm: LegModel, sc: Scenario, m0: mjx.Model, p: Params):
-    """Full rollout of one variant: (metrics dict, records dict)."""
+    ``checkpoint=True`` rematerialises each step under reverse-mode differentiation, which
+    cuts the memory of ``jax.grad`` through the scan (design.md); forward runs and ``jacfwd``
+    do not need it.
+    """
     m = variant_model(lm, m0, p)
     c0 = initial_carry(lm, sc, m, p)
     step = make_step(lm, sc, m, p)
-    step = jax.checkpoint(step)
+    if checkpoint:
+        step = jax.checkpoint(step)
 
     def chunk(c, _):
         c, recs = jax.lax.scan(step, c, None, length=sc.record_every)
@@ -479,14 +507,51 @@ def run_one(lm: LegModel, sc: Scenario, m0: mjx.Model, p: Params):
     return finalize(lm, cN), recs
 
 
+def run_batch(lm: LegModel, sc: Scenario, m0: mjx.Model, pb: Params, checkpoint: bool = False):
+    """Rollout of a batch (leading axis of every ``pb`` leaf): ``scan`` over time of the ``vmap``-ed step.
+
+    Equivalent to ``vmap(run_one)``; putting the ``vmap`` inside the ``scan`` keeps XLA's CPU
+    loop well-behaved when channels are recorded.
+
+    Returns:
+      (metrics dict of (nbatch,) arrays, records dict of (nbatch, nrec, ...) arrays).
+    """
+    def init(pp):
+        return initial_carry(lm, sc, variant_model(lm, m0, pp), pp)
+
+    def one(c, pp):
+        return make_step(lm, sc, variant_model(lm, m0, pp), pp)(c, None)
+
+    vstep = jax.vmap(one)
+    if checkpoint:
+        vstep = jax.checkpoint(vstep)
+
+    def inner(c, _):
+        return vstep(c, pb)
+
+    def chunk(c, _):
+        c, recs = jax.lax.scan(inner, c, None, length=sc.record_every)
+        return c, jax.tree_util.tree_map(lambda x: x[0], recs)
+
+    c0 = jax.vmap(init)(pb)
+    cN, recs = jax.lax.scan(chunk, c0, None, length=sc.nrec)
+    metrics = jax.vmap(lambda c: finalize(lm, c))(cN)
+    return metrics, jax.tree_util.tree_map(lambda x: jnp.swapaxes(x, 0, 1), recs)
+
+
 @functools.lru_cache(maxsize=32)
 def compiled_rollout(sc: Scenario):
-    """``jit(vmap(run_one))`` for a scenario; cached, so chunks of one scenario never recompile."""
+    """``jit`` of the batched rollout for a scenario; cached, so chunks of one scenario never recompile."""
     lm = sc.model()
     m0 = mjx.put_model(lm.mj, impl="jax")
 
     def batched(p: Params):
         TRACE_COUNT["rollout"] += 1
-        return jax.vmap(lambda pp: run_one(lm, sc, m0, pp))(p)
+        if jnp.shape(p.butt_mass)[0] == 1:
+            # A batch of one runs unbatched: XLA:CPU (jaxlib 0.10.2) stalls on this scan
+            # when every batched dimension has size 1.
+            one = jax.tree_util.tree_map(lambda x: x[0], p)
+            return jax.tree_util.tree_map(lambda x: x[None], run_one(lm, sc, m0, one))
+        return run_batch(lm, sc, m0, p)
 
     return jax.jit(batched)

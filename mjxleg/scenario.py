@@ -69,6 +69,9 @@ class Scenario:
             raise ParamError(f"timestep must be in [1e-6, 1e-3] s, got {self.timestep!r}")
         if not (isinstance(self.duration, (int, float)) and 0 < self.duration <= 1.0):
             raise ParamError(f"duration must be in (0, 1] s, got {self.duration!r}")
+        if isinstance(self.record, str) or not isinstance(self.record, (tuple, list)):
+            raise ParamError(f"record must be a tuple of channel names, got {self.record!r}; "
+                             f"known: {', '.join(CHANNELS)}")
         if not isinstance(self.record, tuple):
             object.__setattr__(self, "record", tuple(self.record))
         for ch in self.record:

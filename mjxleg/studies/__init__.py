@@ -1,0 +1,27 @@
+"""Registry of the named studies run by ``mjxleg run <study> --out DIR``.
+
+Each study is a function ``run(out_dir: Path, *, quick: bool = False) -> pandas.DataFrame`` that
+writes ``summary.csv``, ``summary.parquet`` and its plots into ``out_dir`` and returns the
+summary.  ``quick=True`` runs a reduced version (used by the tests).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable
+
+from ..errors import ParamError
+from . import quickstart
+
+STUDIES: dict[str, tuple[Callable, str]] = {
+    "quickstart": (quickstart.run, quickstart.DESCRIPTION),
+}
+
+
+def run(name: str, out_dir: str | Path, **kw):
+    """Run the study ``name`` into ``out_dir``."""
+    if name not in STUDIES:
+        raise ParamError(f"unknown study {name!r}; known: {', '.join(sorted(STUDIES))}")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    return STUDIES[name][0](out, **kw)

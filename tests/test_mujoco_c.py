@@ -1,0 +1,39 @@
+"""MJX rollout against MuJoCo C (mj_step1 / custom forces / mj_step2) on the same model.
+
+Reference: ``mjxleg.reference.simulate_c``, the same MJCF compiled by MuJoCo C, fed the same
+custom forces (the very ``rollout.custom_forces`` function) at every step.
+"""
+
+import numpy as np
+
+import mjxleg
+from mjxleg import reference, rollout
+
+QPOS_ATOL = 1e-4        # m or rad, over the first 20 ms (float32 MJX; measured ~2e-6)
+FORCE_RTOL = 1e-3       # of the peak bumper force
+TENDON_ATOL = 1e-6      # m: our ligament length against MuJoCo's own spatial-tendon length
+
+
+def test_mjx_matches_mujoco_c_first_20ms(short_scenario):
+    sc = short_scenario
+    p = mjxleg.make_params({"butt_mass": 3.0}, hip_height=sc.hip_height)
+    r = mjxleg.simulate(sc, p)
+    c = reference.simulate_c(sc, p)
+    q_mjx, q_c = r.records["qpos"], c["qpos"]
+    assert q_mjx.shape == q_c.shape == (sc.nstep, sc.model().mj.nq)
+    err = np.abs(q_mjx - q_c).max()
+    assert err < QPOS_ATOL, f"max |qpos MJX - C| = {err:.3g} over {sc.duration * 1e3:.0f} ms"
+    # the impact really happened in the compared window
+    f_mjx, f_c = r.records["part_force"][:, 0], c["part_force"][:, 0]
+    assert f_c.max() > 3000.0
+    assert np.abs(f_mjx - f_c).max() < FORCE_RTOL * f_c.max()
+    # the knee moved (the comparison is not of a resting leg)
+    kq = rollout._knee_qadr(sc.model())
+    assert np.abs(q_c[:, kq[0]] - q_c[0, kq[0]]).max() > 1e-3
+
+
+def test_ligament_length_equals_mujoco_tendon(short_scenario):
+    sc = short_scenario
+    p = mjxleg.default_params()
+    c = reference.simulate_c(sc, p, nstep=50)
+    assert np.abs(c["ten_length"] - c["lig_length"]).max() < TENDON_ATOL

@@ -1,0 +1,40 @@
+"""Both set-ups run: the isolated limb (seed 004) and the standing limb struck by a moving vehicle."""
+
+import numpy as np
+
+import mjxleg
+from mjxleg import rollout
+
+STANDING = mjxleg.Scenario(setup="standing", duration=0.020, record=("xpos", "vehicle_x", "qpos"), record_every=20)
+
+
+def test_standing_limb_is_struck_and_stays_on_the_ground():
+    sc = STANDING
+    r = mjxleg.simulate(sc, butt_mass=0.0)          # 0 kg buttock works at run time
+    assert r.status == "ok", r.status
+    lm = sc.model()
+    foot_z = r.records["xpos"][:, lm.foot_body, 2]
+    # the ankle stays near its standing height: the foot neither sinks nor jumps (+-10 mm)
+    assert np.all(np.abs(foot_z - lm.anthro.ankle_height) < 0.010), foot_z
+    assert r.row["bumper_force_kN"] > 1.0
+    # the vehicle moves at about 40 km/h and is barely slowed by a 15 kg leg (1400 kg)
+    vx = np.diff(r.records["vehicle_x"]) / (sc.record_every * sc.timestep)
+    assert np.all(np.abs(vx - 40 / 3.6) < 0.2), vx
+    # the struck leg is pushed in +x (the vehicle's direction)
+    hip_x = r.records["qpos"][:, 0]
+    assert hip_x[-1] > hip_x[0] + 1e-3
+
+
+def test_settled_knee_is_at_equilibrium():
+    """The initial knee pose is the static equilibrium of ligament pre-tension and condyle contact."""
+    import jax
+    lm = STANDING.model()
+    p = mjxleg.default_params()
+    q = rollout.settle_knee(lm, p)
+    g = jax.grad(lambda x: rollout.knee_energy(lm, p, x))(q)
+    # residual force on the solved DOFs below 1 N (translations) / 0.1 N m (rotations);
+    # pre-tension alone is ~100-200 N per ligament
+    assert np.all(np.abs(np.asarray(g)[:3]) < 1.0), g
+    assert abs(float(g[3])) < 0.1 and abs(float(g[5])) < 0.1, g
+    # the condyles carry the pre-tension: the tibia is pressed up into them (tz > 0)
+    assert float(q[2]) > 0

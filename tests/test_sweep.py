@@ -1,0 +1,70 @@
+"""``sweep`` against a Python loop over ``simulate``; no recompilation between chunks."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import mjxleg
+from mjxleg import rollout
+
+RTOL = 1e-4   # sweep row vs simulate row (same float32 program, batched vs unbatched)
+ATOL = 1e-6
+
+
+@pytest.fixture(scope="module")
+def grid():
+    rng = np.random.default_rng(0)
+    return pd.DataFrame({
+        "butt_mass": rng.uniform(0.0, 7.0, 64),
+        "lig_stiffness_scale": rng.uniform(0.5, 2.0, 64),
+        "bumper_height": rng.uniform(0.40, 0.55, 64),
+    })
+
+
+def test_sweep_equals_loop_and_does_not_recompile(short_scenario, grid):
+    sc = short_scenario
+    before = rollout.TRACE_COUNT["rollout"]
+    df = mjxleg.sweep(sc, grid, chunk_size=32, progress=False)
+    traced = rollout.TRACE_COUNT["rollout"] - before
+    assert traced <= 1, f"2 chunks of one scenario traced {traced} times"
+    assert len(df) == 64 and (df["status"] == "ok").all()
+    np.testing.assert_allclose(df["butt_mass_kg"], grid["butt_mass"], rtol=1e-6)
+
+    cols = [c for c in df.columns if c.endswith(("_Nm", "_mm", "_kN", "_g", "_deg", "_pct"))]
+    loop = pd.DataFrame([mjxleg.simulate(sc, row.to_dict()).row for _, row in grid.iterrows()])
+    for col in cols:
+        np.testing.assert_allclose(df[col].to_numpy(), loop[col].to_numpy(dtype=float), rtol=RTOL, atol=ATOL,
+                                   err_msg=col)
+
+    # a third chunk, new values, same scenario and chunk size: still no new trace
+    before = rollout.TRACE_COUNT["rollout"]
+    mjxleg.sweep(sc, grid.iloc[:5].assign(butt_mass=1.5), chunk_size=32, progress=False)
+    assert rollout.TRACE_COUNT["rollout"] == before
+
+
+def test_nan_variant_is_flagged_and_chunk_goes_on(short_scenario):
+    sc = short_scenario
+    # a NaN rest state cannot be requested through validated params, so poison the batch directly
+    grid = {"butt_mass": np.linspace(0.0, 7.0, 32)}
+    batch, n = mjxleg.api.grid_to_params(sc, grid)
+    damping = np.full(32, 250.0)
+    damping[5] = np.nan
+    batch = batch.replace(lig_damping=damping)
+    metrics, _ = rollout.compiled_rollout(sc)(batch)
+    df = mjxleg.results.rows(batch, metrics)
+    assert df["status"].iloc[5].startswith("nan")
+    assert (df["status"].drop(index=5) == "ok").all()
+
+
+def test_resume_skips_finished_chunks(short_scenario, grid, tmp_path):
+    sc = short_scenario
+    g = grid.iloc[:40]
+    full = mjxleg.sweep(sc, g, chunk_size=32, out_dir=tmp_path, progress=False)
+    chunks = sorted((tmp_path / "chunks").glob("chunk-*.parquet"))
+    assert len(chunks) == 2
+    chunks[1].unlink()                       # as if killed during the second chunk
+    stamp = chunks[0].stat().st_mtime_ns
+    again = mjxleg.sweep(sc, g, chunk_size=32, out_dir=tmp_path, progress=False)
+    assert chunks[0].stat().st_mtime_ns == stamp        # finished chunk not rewritten
+    pd.testing.assert_frame_equal(full, again)
+    pd.testing.assert_frame_equal(mjxleg.load(tmp_path), again)
