@@ -42,9 +42,6 @@ LIGAMENT_GROUPS = {
 LIGAMENTS = tuple(LIGAMENT_GROUPS)
 REPORTED_LIGAMENTS = ("ACL", "PCL", "LCL", "AMCL", "PMCL")
 
-# Height of the tibial plateau in the Lenhart knee frame: the ACL tibial footprint
-# (centroid y = -21.2 mm) lies on the plateau.  ASSUMPTION derived from the CSV.
-PLATEAU_Y_LENHART = -0.0212
 
 
 def _csv_path() -> Path:
@@ -139,4 +136,4 @@ def ligament_geometry(anthro: C.Anthropometry, parameter_set: str = "wittek2000"
 
 def plateau_height(anthro: C.Anthropometry) -> float:
     """Height of the tibial plateau relative to the knee centre, in the knee frame (m)."""
-    return PLATEAU_Y_LENHART * scale_factor(anthro)
+    return float(C.TIBIAL_PLATEAU_Y_LENHART) * scale_factor(anthro)

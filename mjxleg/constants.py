@@ -193,6 +193,16 @@ SHANK_RADIUS = (_c(0.050, "m", "ASSUMPTION: below knee"), _c(0.057, "m", "ASSUMP
                 _c(0.050, "m", "ASSUMPTION"), _c(0.042, "m", "ASSUMPTION"),
                 _c(0.036, "m", "ASSUMPTION: ankle circumference ~0.23 m"))
 
+BUTTOCK_SPHERE_RADIUS = _c(
+    0.10, "m", "ASSUMPTION: the buttock mass as a uniform sphere of 100 mm radius at the hip centre (I = 0.4 m r^2)")
+TIBIAL_PLATEAU_Y_LENHART = _c(
+    -0.0212, "m",
+    "derived from assets/knee_ligaments_lenhart2015.csv: height of the ACL tibial footprint centroid (which lies on "
+    "the plateau) in the Lenhart knee frame, unscaled")
+FOOT_HEEL_FRACTION = _c(0.20, "1", "ASSUMPTION: the heel lies 20 % of the foot length behind the ankle joint")
+FOOT_CONTACT_HALF_WIDTH = _c(0.035, "m", "ASSUMPTION: heel and forefoot contact points 35 mm medial and lateral")
+FOOT_CONTACT_RADIUS = _c(0.010, "m", "ASSUMPTION: radius of the four foot-ground contact spheres")
+
 ANKLE_STIFFNESS = _c(20.0, "N m/rad", "ASSUMPTION: weak passive ankle (inversion/eversion and flexion)")
 ANKLE_DAMPING = _c(0.5, "N m s/rad", "ASSUMPTION")
 
@@ -267,6 +277,14 @@ FRONTENDS = MappingProxyType({
 # --------------------------------------------------------------------------
 # Numerics
 # --------------------------------------------------------------------------
+SOFT_PEAK_TEMPERATURE = MappingProxyType({
+    "moment": _c(1.0, "N m", "definition: temperature of the log-sum-exp (smooth) peak of section moments"),
+    "elongation": _c(1e-4, "m", "definition: same, ligament elongations"),
+    "force": _c(10.0, "N", "definition: same, front-end forces"),
+})
+MAX_CONDYLE_PENETRATION = _c(
+    0.025, "m", "definition: status 'penetration' beyond 25 mm (12.5 kN at 500 N/mm; seed 000 Table 5 peaks at 9.8 kN)")
+MAX_FRONTEND_PENETRATION = _c(0.25, "m", "definition: status 'penetration' beyond 250 mm into the front-end")
 DEFAULT_TIMESTEP = _c(1e-4, "s", "issue 2: 1e-4 s or finer (stability checked in tests/test_model.py)")
 DEFAULT_DURATION = _c(0.050, "s", "issue 2 / seed 004: 50 ms of impact")
 EXPLODE_SPEED = _c(200.0, "m/s", "definition: any body point faster than this marks the variant 'exploded'")

@@ -44,8 +44,8 @@ SECTIONS = tuple(C.FEMUR_SECTIONS) + tuple(C.TIBIA_SECTIONS)
 KNEE_JOINTS = ("knee_tx", "knee_ty", "knee_tz", "knee_valgus", "knee_flex", "knee_rot")
 ANKLE_JOINTS = ("ankle_flex", "ankle_inv")
 FRONTEND_PARTS = ("bumper", "ble", "lbs")
-BUTTOCK_COMPILE_MASS = 1.0  # kg; replaced at run time by Params.butt_mass (0 kg works then)
-BUTTOCK_RADIUS = 0.10        # m; radius of gyration of the buttock as a sphere
+BUTTOCK_COMPILE_MASS = 1.0  # kg; a placeholder for the compiler, replaced at run time by Params.butt_mass
+BUTTOCK_RADIUS = float(C.BUTTOCK_SPHERE_RADIUS)
 
 
 def _piece_props(length: float, mass: float, com: float, rg: tuple, bounds: list[float]):
@@ -127,6 +127,7 @@ class LegModel:
     # foot-ground contact spheres (foot frame)
     foot_points: np.ndarray         # (4, 3)
     foot_point_radius: float
+    frontend_radius: np.ndarray     # (3,) bumper, BLE, LBS cylinder radii (m)
 
     @property
     def nlig(self) -> int:
@@ -217,12 +218,14 @@ def build(anthropometry: str = "us50m", ligament_set: str = "wittek2000", ankle_
 
     # --- foot
     ah = an.ankle_height
-    heel_y, toe_y = -0.2 * Lf, 0.8 * Lf
+    heel_y = -float(C.FOOT_HEEL_FRACTION) * Lf
+    toe_y = heel_y + Lf
     foot_com = (0.0, heel_y + an.foot_com * Lf, -ah / 2)
     foot_I = (an.foot_mass * (an.foot_rg[0] * Lf) ** 2, an.foot_mass * (an.foot_rg[2] * Lf) ** 2,
               an.foot_mass * (an.foot_rg[1] * Lf) ** 2)
-    pr = 0.01
-    foot_pts = np.array([[sx, y, -ah + pr] for y in (heel_y + pr, toe_y - pr) for sx in (0.035, -0.035)])
+    pr = float(C.FOOT_CONTACT_RADIUS)
+    hw = float(C.FOOT_CONTACT_HALF_WIDTH)
+    foot_pts = np.array([[sx, y, -ah + pr] for y in (heel_y + pr, toe_y - pr) for sx in (hw, -hw)])
     ankle_j = [] if ankle_locked else [_hinge("ankle_flex", (1, 0, 0)), _hinge("ankle_inv", (0, 1, 0))]
     foot_geom = [f'<geom name="foot" type="box" pos="0 {0.5 * (heel_y + toe_y):.6g} {-ah / 2:.6g}" '
                  f'size="0.04 {0.5 * (toe_y - heel_y):.6g} {ah / 2:.6g}" contype="0" conaffinity="0" '
@@ -343,4 +346,5 @@ def build(anthropometry: str = "us50m", ligament_set: str = "wittek2000", ankle_
         condyle_local=knee_in_f4 + condyles_knee, condyle_radius=cr,
         plateau_point=np.array([0.0, 0.0, ph]), eminence_point=em_pt, eminence_normal=em_n,
         foot_points=foot_pts, foot_point_radius=pr,
+        frontend_radius=np.array([getattr(fe, f"{part}_radius") for part in FRONTEND_PARTS]),
     )

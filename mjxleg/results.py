@@ -67,9 +67,9 @@ def _metric_columns() -> dict:
 
 METRIC_COLUMNS = _metric_columns()
 STATUS_OK = "ok"
-PENETRATION_LIMITS = {  # definitions, not physics: beyond these a variant is flagged
-    "max_condyle_penetration": 0.025,   # m: 25 mm, 12.5 kN at 500 N/mm (seed 000 Table 5 peaks at 9.8 kN)
-    "max_frontend_penetration": 0.25,   # m: leg 250 mm into the front-end
+PENETRATION_LIMITS = {  # definitions (constants.py): beyond these a variant is flagged
+    "max_condyle_penetration": float(C.MAX_CONDYLE_PENETRATION),
+    "max_frontend_penetration": float(C.MAX_FRONTEND_PENETRATION),
 }
 
 

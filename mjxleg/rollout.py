@@ -33,11 +33,7 @@ from .scenario import Scenario
 
 TRACE_COUNT = {"rollout": 0}  # incremented each time a rollout is traced (recompile guard in tests)
 
-SOFT_PEAK_TEMPERATURE = {  # temperature of the log-sum-exp peaks, in each metric's own unit
-    "moment": 1.0,        # N m
-    "elongation": 1e-4,   # m
-    "force": 10.0,        # N
-}
+SOFT_PEAK_TEMPERATURE = {k: float(v) for k, v in C.SOFT_PEAK_TEMPERATURE.items()}
 
 
 class Kin(NamedTuple):
@@ -87,9 +83,9 @@ def _accumulate(nbody, k: Kin, bodies, points, forces):
     return jnp.zeros((nbody, 6), w.dtype).at[bodies].add(w)
 
 
-def _frontend_geometry(p: Params, veh_x):
+def _frontend_geometry(lm: LegModel, p: Params, veh_x):
     """Centres (x, z) and radii of the three front-end parts, and their curves (scaled)."""
-    fe_r = jnp.array([0.05, 0.05, 0.02])
+    fe_r = jnp.asarray(lm.frontend_radius)
     setback = jnp.stack([jnp.zeros_like(p.ble_setback), p.ble_setback, p.lbs_setback])
     x = veh_x - setback - fe_r
     z = jnp.stack([p.bumper_height, p.ble_height, p.lbs_height])
@@ -102,7 +98,7 @@ def frontend_penetration(lm: LegModel, k: Kin, p: Params, veh_x):
     """Penetration (3, 9) of each front-end part into each leg segment, with contact data."""
     a, va = _points(lm, k, lm.segment_body, lm.segment_a)
     b, _ = _points(lm, k, lm.segment_body, lm.segment_b)
-    centre, fe_r, curves, scale = _frontend_geometry(p, veh_x)
+    centre, fe_r, curves, scale = _frontend_geometry(lm, p, veh_x)
     t, q, sep = jax.vmap(lambda c: jax.vmap(F.closest_point_xz, in_axes=(0, 0, None))(a, b, c))(centre)
     dist = F.safe_norm(sep)
     pen = jnp.asarray(lm.segment_radius)[None, :] + fe_r[:, None] - dist

@@ -5,7 +5,7 @@ import numpy as np
 import mjxleg
 from mjxleg import rollout
 
-STANDING = mjxleg.Scenario(setup="standing", duration=0.020, record=("xpos", "vehicle_x", "qpos"), record_every=20)
+STANDING = mjxleg.Scenario(setup="standing", duration=0.020, record=("xpos", "vehicle_x", "qpos"), record_every=10)
 
 
 def test_standing_limb_is_struck_and_stays_on_the_ground():
@@ -14,15 +14,18 @@ def test_standing_limb_is_struck_and_stays_on_the_ground():
     assert r.status == "ok", r.status
     lm = sc.model()
     foot_z = r.records["xpos"][:, lm.foot_body, 2]
-    # the ankle stays near its standing height: the foot neither sinks nor jumps (+-10 mm)
-    assert np.all(np.abs(foot_z - lm.anthro.ankle_height) < 0.010), foot_z
+    # standing: the ankle starts at its standing height and the foot never sinks into the ground
+    # (it may lift later, as the valgus-bent shank tilts)
+    assert abs(foot_z[0] - lm.anthro.ankle_height) < 1e-3, foot_z
+    assert np.all(foot_z > lm.anthro.ankle_height - 0.005), foot_z
     assert r.row["bumper_force_kN"] > 1.0
     # the vehicle moves at about 40 km/h and is barely slowed by a 15 kg leg (1400 kg)
     vx = np.diff(r.records["vehicle_x"]) / (sc.record_every * sc.timestep)
     assert np.all(np.abs(vx - 40 / 3.6) < 0.2), vx
-    # the struck leg is pushed in +x (the vehicle's direction)
-    hip_x = r.records["qpos"][:, 0]
-    assert hip_x[-1] > hip_x[0] + 1e-3
+    # the struck knee is pushed in +x, the vehicle's direction (the free hip end first swings back, as the
+    # far end of a rod struck at one end does)
+    knee_x = r.records["xpos"][:, lm.lig_tibia_body, 0]
+    assert knee_x[-1] > knee_x[0] + 0.02, knee_x
 
 
 def test_settled_knee_is_at_equilibrium():
