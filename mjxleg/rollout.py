@@ -1,4 +1,4 @@
-"""The batched rollout: ``jit(vmap(scan(step)))`` over MJX.
+"""The batched rollout: one ``jit`` of ``scan`` over time of the ``vmap``-ed step, over MJX.
 
 Each step (design.md):
   1. ``mjx.fwd_position`` + ``mjx.fwd_velocity`` at the current state (as MuJoCo C's
@@ -112,7 +112,7 @@ def custom_forces(lm: LegModel, sc: Scenario, p: Params, k: Kin, fs: ForceState)
       (qfrc_applied (nv,), xfrc_applied (nbody, 6), aux dict of channels and quantities).
     """
     nbody, nv = lm.mj.nbody, lm.mj.nv
-    dtype = k.qpos.dtype
+    dtype = jnp.asarray(k.qpos).dtype  # float32 unless x64 is enabled, also for MuJoCo C inputs
     qfrc = jnp.zeros(nv, dtype)
     bodies, pts, frc = [], [], []
 

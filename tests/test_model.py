@@ -1,0 +1,99 @@
+"""The MJCF leg against its sources, and the JAX knee kinematics against MuJoCo's."""
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+
+import mjxleg
+from mjxleg import constants as C
+from mjxleg import model, rollout
+
+POSE_ATOL = 1e-6   # m / - : knee_pose against mj_kinematics (float64 MuJoCo, float32 JAX)
+
+
+@pytest.mark.parametrize("anthro", ["us50m", "cn50m"])
+def test_segment_masses_match_de_leva(anthro):
+    lm = model.build(anthro)
+    an = C.ANTHROPOMETRIES[anthro]
+    m = lm.mj.body_mass
+    thigh = sum(m[mujoco.mj_name2id(lm.mj, mujoco.mjtObj.mjOBJ_BODY, b)] for b in model.FEMUR_BODIES)
+    shank = sum(m[mujoco.mj_name2id(lm.mj, mujoco.mjtObj.mjOBJ_BODY, b)] for b in model.TIBIA_BODIES)
+    assert thigh == pytest.approx(0.1416 * an.body_mass, rel=1e-6)   # de Leva 1996 Table 4
+    assert shank == pytest.approx(0.0433 * an.body_mass, rel=1e-6)
+    assert m[lm.foot_body] == pytest.approx(0.0137 * an.body_mass, rel=1e-6)
+    # the leg stands with the knee at the seed-004 knee height
+    d = mujoco.MjData(lm.mj)
+    mujoco.mj_kinematics(lm.mj, d)
+    assert d.xpos[lm.lig_tibia_body, 2] == pytest.approx(an.knee_height, abs=1e-5)  # MJCF written to 6 digits
+    assert d.xpos[lm.foot_body, 2] == pytest.approx(an.ankle_height, abs=1e-5)
+
+
+def test_thigh_com_and_inertia_match_de_leva():
+    """The straight assembled thigh has de Leva's CoM (40.95 %) and transverse radius of gyration."""
+    lm = model.build("us50m")
+    an = C.US50M
+    mj = lm.mj
+    d = mujoco.MjData(mj)
+    mujoco.mj_kinematics(mj, d)
+    ids = [mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_BODY, b) for b in model.FEMUR_BODIES]
+    ms = mj.body_mass[ids]
+    z = d.xipos[ids, 2]
+    com = np.sum(ms * z) / ms.sum()
+    assert (an.hip_height - com) / an.thigh_length == pytest.approx(an.thigh_com, abs=1e-5)
+    iyy = np.sum(mj.body_inertia[ids, 1] + ms * (z - com) ** 2)
+    assert np.sqrt(iyy / ms.sum()) / an.thigh_length == pytest.approx(an.thigh_rg[1], rel=1e-5)
+
+
+def test_bending_hinge_stiffness_is_ei_over_length():
+    lm = model.build("us50m")
+    # femur pieces are 25 % of 0.4222 m: EI / (0.25 * 0.4222) = 600 / 0.10555 = 5684.5 N m/rad
+    assert lm.bend_stiffness[0] == pytest.approx(600.0 / (0.25 * 0.4222), rel=1e-9)
+    # tibia pieces are 20 % of 0.434 m: 270 / 0.0868 = 3110.6 N m/rad
+    assert lm.bend_stiffness[3] == pytest.approx(270.0 / (0.2 * 0.434), rel=1e-9)
+    assert len(lm.bend_dof) == 7 and lm.mj.ntendon == len(lm.ligaments.names)
+
+
+def test_knee_pose_matches_mujoco_kinematics():
+    lm = model.build("us50m")
+    mj = lm.mj
+    d = mujoco.MjData(mj)
+    kq = rollout._knee_qadr(lm)
+    q = np.array([0.004, -0.002, 0.001, 0.3, -0.2, 0.15])
+    d.qpos[kq] = q
+    mujoco.mj_kinematics(mj, d)
+    f, t = lm.lig_femur_body, lm.lig_tibia_body
+    Rf = d.xmat[f].reshape(3, 3)
+    rel_pos = Rf.T @ (d.xpos[t] - d.xpos[f])
+    rel_rot = Rf.T @ d.xmat[t].reshape(3, 3)
+    trans, R = rollout.knee_pose(jnp.asarray(q))
+    knee_in_f4 = lm.lig_femur_local[0] - lm.ligaments.femur[0]
+    np.testing.assert_allclose(knee_in_f4 + np.asarray(trans), rel_pos, atol=POSE_ATOL)
+    np.testing.assert_allclose(np.asarray(R), rel_rot, atol=POSE_ATOL)
+
+
+def test_knee_energy_gradient_is_the_custom_force():
+    """-grad(knee_energy) equals the knee generalised force of ligaments + condyles + soft tissue at rest."""
+    sc = mjxleg.Scenario()
+    lm = sc.model()
+    mj = lm.mj
+    p = mjxleg.default_params().replace(lig_damping=0.0, condyle_damping=0.0)
+    q = np.array([0.001, 0.0005, 0.0008, 0.02, 0.0, 0.01])
+    d = mujoco.MjData(mj)
+    kq = rollout._knee_qadr(lm)
+    d.qpos[kq] = q
+    mujoco.mj_forward(mj, d)
+    k = rollout.kin_from_mujoco(d)
+    fs = rollout.ForceState(jnp.asarray(-10.0), jnp.asarray(0.0), jnp.zeros((3, 9)), jnp.zeros(lm.nlig))
+    qfrc, xfrc, _ = rollout.custom_forces(lm, sc, p, k, fs)
+    # map the Cartesian forces to generalised forces with MuJoCo's own Jacobians
+    gen = np.array(qfrc, dtype=float)
+    for b in range(mj.nbody):
+        jacp = np.zeros((3, mj.nv))
+        jacr = np.zeros((3, mj.nv))
+        mujoco.mj_jacBodyCom(mj, d, jacp, jacr, b)  # xfrc_applied acts at the CoM
+        gen += jacp.T @ np.asarray(xfrc[b, :3]) + jacr.T @ np.asarray(xfrc[b, 3:])
+    grad = jax.grad(lambda x: rollout.knee_energy(lm, p, x))(jnp.asarray(q))
+    # bending hinges, gravity etc. are not knee forces; compare the knee DOFs only (N or N m)
+    np.testing.assert_allclose(gen[lm.knee_dof], -np.asarray(grad), rtol=1e-3, atol=0.05)
