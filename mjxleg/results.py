@@ -110,12 +110,99 @@ def rows(params_batch, metrics_batch) -> pd.DataFrame:
 
 
 def load(out_dir: str | Path) -> pd.DataFrame:
-    """The summary of a finished (or partly finished) sweep or study directory."""
+    """The summary of a finished (or partly finished) sweep or study directory.
+
+    Reads ``out_dir/chunks/chunk-*.parquet`` (a sweep; rows in variant order, temporary files of
+    an interrupted run ignored), else ``summary.parquet`` or ``summary.csv`` (a study).
+    """
     out_dir = Path(out_dir)
     chunks = sorted((out_dir / "chunks").glob("chunk-*.parquet"))
     if chunks:
-        return pd.concat([pd.read_parquet(c) for c in chunks], ignore_index=True)
+        df = pd.concat([pd.read_parquet(c) for c in chunks], ignore_index=True)
+        if "variant" in df.columns and not df["variant"].is_monotonic_increasing:
+            df = df.sort_values("variant", kind="stable", ignore_index=True)
+        return df
     for name in ("summary.parquet", "summary.csv"):
         if (out_dir / name).exists():
             return pd.read_parquet(out_dir / name) if name.endswith("parquet") else pd.read_csv(out_dir / name)
     raise FileNotFoundError(f"no results in {out_dir} (expected chunks/ or summary.parquet)")
+
+
+HISTORY_COLUMNS = ("variant", "time_s", "channel", "index", "value")
+
+
+def history_rows(records: dict, variants) -> pd.DataFrame:
+    """Recorded channels of a chunk in long format: one row per (variant, time, channel, component).
+
+    Args:
+      records: ``{channel: (nbatch, nrec, ...), "time": (nbatch, nrec)}`` as the rollout returns
+        them (SI units; ``scenario.CHANNELS`` describes each).  Only the first ``len(variants)``
+        rows of the batch are kept (the rest is chunk padding).
+      variants: the variant number of each kept row.
+
+    Returns:
+      DataFrame with columns ``variant`` (int64), ``time_s`` (float64), ``channel`` (str),
+      ``index`` (int32: the flattened component, 0 for a scalar channel) and ``value`` (float32).
+    """
+    rec = to_host(records)
+    variants = np.asarray(variants, dtype=np.int64)
+    m = len(variants)
+    t = np.asarray(rec["time"], dtype=np.float64)[:m]
+    nrec = t.shape[1]
+    frames = []
+    for ch, arr in rec.items():
+        if ch == "time":
+            continue
+        a = np.asarray(arr)[:m].reshape(m, nrec, -1)
+        ncomp = a.shape[2]
+        frames.append(pd.DataFrame({
+            "variant": np.repeat(variants, nrec * ncomp),
+            "time_s": np.repeat(t.reshape(-1), ncomp),
+            "channel": np.full(m * nrec * ncomp, ch, dtype=object),
+            "index": np.tile(np.arange(ncomp, dtype=np.int32), m * nrec),
+            "value": a.reshape(-1).astype(np.float32),
+        }))
+    if not frames:
+        return pd.DataFrame({c: [] for c in HISTORY_COLUMNS})
+    df = pd.concat(frames, ignore_index=True)
+    df["channel"] = df["channel"].astype(str)
+    return df
+
+
+def load_histories(out_dir: str | Path, channels=None, variants=None) -> pd.DataFrame:
+    """The recorded time histories of a sweep directory, in long format (see ``history_rows``).
+
+    Args:
+      out_dir: the sweep directory (its ``histories/chunk-*.parquet``).
+      channels: a channel name or a list of them (default: all).
+      variants: a variant number or a list of them (default: all).
+
+    Raises:
+      FileNotFoundError: the sweep recorded no histories.
+    """
+    files = sorted((Path(out_dir) / "histories").glob("chunk-*.parquet"))
+    if not files:
+        raise FileNotFoundError(f"no time histories in {out_dir} (give [run] record = [...] in the config)")
+    filters = []
+    if channels is not None:
+        filters.append(("channel", "in", [channels] if isinstance(channels, str) else list(channels)))
+    if variants is not None:
+        filters.append(("variant", "in", [int(v) for v in np.atleast_1d(variants)]))
+    frames = [pd.read_parquet(f, filters=filters or None) for f in files]
+    df = pd.concat(frames, ignore_index=True)
+    return df.sort_values(["variant", "channel", "time_s", "index"], kind="stable", ignore_index=True)
+
+
+def load_history(out_dir: str | Path, variant: int, channel: str) -> pd.DataFrame:
+    """One channel of one variant as a wide table: index ``time_s``, one column per component."""
+    df = load_histories(out_dir, channels=channel, variants=variant)
+    if df.empty:
+        raise KeyError(f"no history of channel {channel!r} for variant {variant} in {out_dir}")
+    return df.pivot(index="time_s", columns="index", values="value")
+
+
+def run_info(out_dir: str | Path) -> dict:
+    """``out_dir/run.json`` of a sweep: plan fingerprint, config, versions, git revision, progress."""
+    import json
+
+    return json.loads((Path(out_dir) / "run.json").read_text())

@@ -43,9 +43,8 @@ def test_jacfwd_matches_central_differences_float64():
             h = H * float(x0[j])
             e = jnp.zeros(2, jnp.float64).at[j].set(h)
             J_fd[:, j] = (np.asarray(fj(x0 + e)) - np.asarray(fj(x0 - e))) / (2 * h)
-    scale = np.abs(J_fd).max(axis=1, keepdims=True)  # per metric, so a tiny entry is judged fairly
-    rel = np.abs(J - J_fd) / scale
+    assert np.all(np.abs(J_fd) > 0), J_fd       # every entry is a real sensitivity
+    rel = np.abs(J - J_fd) / np.abs(J_fd)        # elementwise
     print(f"\njacfwd (rows {METRICS}, cols butt_mass, lig_stiffness_scale):\n{J}\ncentral FD:\n{J_fd}\n"
-          f"relative error (per-row scale):\n{rel}")
-    assert np.all(np.abs(J_fd) > 0).any()
+          f"relative error:\n{rel}")
     assert rel.max() <= REL_TOL, f"jacfwd\n{J}\nfinite differences\n{J_fd}\nrelative error\n{rel}"

@@ -9,7 +9,7 @@ from mjxleg import rollout
 
 RTOL = 1e-3   # sweep row vs simulate row: float32, batched vs unbatched XLA programs sum in another order
               # (measured: max relative difference 1.5e-4)
-ATOL = 1e-6
+ATOL = 1e-3   # in each column's unit (mm, N m, kN, g, deg, %): float32 noise on near-zero values
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,64 @@
+"""The same sweep on a dask LocalCluster (2 worker processes, 1 thread each) and in-process: equal
+results; each worker compiles once; a variant forced to NaN is flagged on both paths and its chunk
+goes on."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+import mjxleg
+from mjxleg import api, distributed, results
+from mjxleg.config import load_config
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = ROOT / "studies" / "configs" / "smoke.toml"   # 12 variants, 3 chunks of 4, 5 ms
+RTOL = 1e-5
+NAN_VARIANT = 5
+
+
+def assert_same(a: pd.DataFrame, b: pd.DataFrame) -> None:
+    assert list(a.columns) == list(b.columns)
+    assert a["variant"].tolist() == b["variant"].tolist() == list(range(len(a)))
+    assert a["status"].tolist() == b["status"].tolist()
+    for col in a.columns:
+        if col != "status":
+            np.testing.assert_allclose(a[col].to_numpy(dtype=float), b[col].to_numpy(dtype=float), rtol=RTOL,
+                                       atol=1e-9, err_msg=col)
+
+
+def test_local_cluster_equals_in_process(tmp_path):
+    cfg = load_config(CONFIG)
+    # a plan with one variant poisoned by a NaN damping, through the unvalidated internal path
+    poisoned = cfg.plan.assign(lig_damping=250.0)
+    poisoned.loc[NAN_VARIANT, "lig_damping"] = np.nan
+    kw = dict(chunk_size=cfg.chunk_size, base=cfg.base_params(), progress=False, _unvalidated=True)
+
+    local = api.sweep_config(cfg, tmp_path / "local", progress=False)
+    local_nan = api.sweep(cfg.scenario, poisoned, out_dir=tmp_path / "local_nan", **kw)
+
+    with distributed.client_for(workers=2) as client:
+        nthreads = client.nthreads()
+        assert len(nthreads) == 2 and set(nthreads.values()) == {1}
+        remote = api.sweep_config(cfg, tmp_path / "dask", client=client, progress=False)
+        remote_nan = api.sweep(cfg.scenario, poisoned, out_dir=tmp_path / "dask_nan", client=client, **kw)
+        traces = distributed.worker_trace_counts(client)
+    # 6 chunks over 2 workers: each worker traced (compiled) the rollout at most once
+    assert all(t <= 1 for t in traces.values()), traces
+    assert sum(traces.values()) >= 1
+
+    assert_same(local, remote)
+    assert_same(mjxleg.load(tmp_path / "dask"), local)
+    pd.testing.assert_frame_equal(results.load_histories(tmp_path / "dask"),
+                                  results.load_histories(tmp_path / "local"), rtol=RTOL)
+    assert results.run_info(tmp_path / "dask")["started"]["executor"].startswith("dask tcp://")
+
+    assert_same(local_nan, remote_nan)
+    for df in (local_nan, remote_nan, mjxleg.load(tmp_path / "dask_nan")):
+        assert df["status"].iloc[NAN_VARIANT].startswith("nan"), df["status"].iloc[NAN_VARIANT]
+        assert (df["status"].drop(index=NAN_VARIANT) == "ok").all()      # the rest of its chunk went on
+    ok = local_nan.drop(index=NAN_VARIANT).drop(columns="lig_damping_Nspm").reset_index(drop=True)
+    ref = local.drop(index=NAN_VARIANT).drop(columns="lig_damping_Nspm").reset_index(drop=True)
+    assert_same(ok.assign(variant=range(len(ok))), ref.assign(variant=range(len(ref))))
