@@ -192,8 +192,4 @@ def broadcast(p: Params, n: int) -> Params:
     return jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (n,) + jnp.shape(x)), p)
 
 
-def kmh(v: float) -> float:
-    """km/h -> m/s."""
-    return v / 3.6
-
 

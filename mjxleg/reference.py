@@ -10,7 +10,6 @@ from __future__ import annotations
 import copy
 
 import jax
-import jax.numpy as jnp
 import mujoco
 import numpy as np
 from mujoco import mjx
@@ -67,6 +66,3 @@ def simulate_c(sc: Scenario, p: Params, nstep: int | None = None):
         fs = rollout.ForceState(fs.veh_x + veh_v * sc.timestep, veh_v, aux["fe_pen_max"], aux["lig_peak_strain"])
     return {k: np.asarray(v) for k, v in out.items()}
 
-
-def to_jnp(p: Params) -> Params:
-    return jax.tree_util.tree_map(jnp.asarray, p)

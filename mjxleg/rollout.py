@@ -27,7 +27,7 @@ from mujoco import mjx
 from . import constants as C
 from . import forces as F
 from . import metrics as M
-from .model import LegModel
+from .model import BUTTOCK_RADIUS, LegModel
 from .params import Params
 from .scenario import Scenario
 
@@ -225,7 +225,6 @@ def _to_local(k: Kin, body, p):
 # ----------------------------------------------------------------------------------------------
 def variant_model(lm: LegModel, m: mjx.Model, p: Params) -> mjx.Model:
     """The MJX model with the buttock mass of ``p`` (0 kg is fine at run time)."""
-    from .model import BUTTOCK_RADIUS
     b = lm.buttock_body
     mass = m.body_mass.at[b].set(p.butt_mass)
     ib = 0.4 * p.butt_mass * BUTTOCK_RADIUS**2
