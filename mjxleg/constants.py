@@ -285,6 +285,7 @@ SOFT_PEAK_TEMPERATURE = MappingProxyType({
 MAX_CONDYLE_PENETRATION = _c(
     0.025, "m", "definition: status 'penetration' beyond 25 mm (12.5 kN at 500 N/mm; seed 000 Table 5 peaks at 9.8 kN)")
 MAX_FRONTEND_PENETRATION = _c(0.25, "m", "definition: status 'penetration' beyond 250 mm into the front-end")
+ACCEL_CFC = 180  # SAE J211/1: channel frequency class for the tibia acceleration (legform practice, EEVC WG17)
 DEFAULT_TIMESTEP = _c(1e-4, "s", "issue 2: 1e-4 s or finer (stability checked in tests/test_model.py)")
 DEFAULT_DURATION = _c(0.050, "s", "issue 2 / seed 004: 50 ms of impact")
 EXPLODE_SPEED = _c(200.0, "m/s", "definition: any body point faster than this marks the variant 'exploded'")

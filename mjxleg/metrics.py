@@ -77,3 +77,54 @@ def rupture_time_of_history(t: np.ndarray, strain: np.ndarray, rupture_strain: f
     """First time the strain reaches ``rupture_strain``; ``inf`` if never."""
     idx = np.flatnonzero(np.maximum.accumulate(np.asarray(strain)) >= rupture_strain)
     return float(np.asarray(t)[idx[0]]) if idx.size else float("inf")
+
+
+# ---- SAE J211/1 channel frequency class filter -------------------------------------------------
+def cfc_coefficients(cfc: float, dt: float):
+    """Second-order Butterworth coefficients of an SAE J211/1 CFC filter (Appendix C).
+
+    ``wd = 2 pi 2.0775 CFC``, ``wa = tan(wd dt / 2)``; returns ``(b, a)`` in ``scipy.signal`` form
+    (``a[0] = 1``) for one pass.  Run forward and backward (``cfc_filter``) it is the phaseless
+    4-pole filter of the standard.
+
+    Reference: SAE J211/1 (2014), Instrumentation for impact test, Appendix C.
+    """
+    wd = 2.0 * np.pi * cfc * 2.0775
+    wa = np.tan(wd * dt / 2.0)
+    den = 1.0 + np.sqrt(2.0) * wa + wa * wa
+    a0 = wa * wa / den
+    b1 = -2.0 * (wa * wa - 1.0) / den
+    b2 = (-1.0 + np.sqrt(2.0) * wa - wa * wa) / den
+    return np.array([a0, 2.0 * a0, a0]), np.array([1.0, -b1, -b2])
+
+
+def cfc_filter(x, cfc: float, dt: float, axis: int = -1):
+    """Phaseless SAE J211/1 CFC filter of ``x`` sampled every ``dt`` seconds (forward + backward pass).
+
+    Args:
+      x: signal (any shape; filtered along ``axis``).
+      cfc: channel frequency class, e.g. 60, 180, 600, 1000.
+      dt: sample interval (s); J211 asks for a sample rate of at least 10x the CFC.
+
+    Returns:
+      The filtered signal, same shape.  Differentiable (a ``lax.scan`` recursion), zero initial
+      conditions on each pass.
+    """
+    import jax
+
+    b, a = cfc_coefficients(cfc, dt)
+    x = jnp.moveaxis(jnp.asarray(x), axis, 0)
+
+    def one_pass(sig):
+        def step(c, xn):
+            x1, x2, y1, y2 = c
+            yn = b[0] * xn + b[1] * x1 + b[2] * x2 - a[1] * y1 - a[2] * y2
+            return (xn, x1, yn, y1), yn
+
+        z = jnp.zeros_like(sig[0])
+        _, y = jax.lax.scan(step, (z, z, z, z), sig)
+        return y
+
+    y = one_pass(x)
+    y = one_pass(y[::-1])[::-1]
+    return jnp.moveaxis(y, 0, axis)

@@ -60,6 +60,7 @@ def _metric_columns() -> dict:
     cols["condyle_medial_force"] = ("condyle_medial_force_kN", 1e-3)
     cols["condyle_lateral_force"] = ("condyle_lateral_force_kN", 1e-3)
     cols["tibia_accel"] = ("tibia_accel_g", 1.0 / float(C.G0))
+    cols["tibia_accel_cfc180"] = ("tibia_accel_cfc180_g", 1.0 / float(C.G0))
     cols["knee_shear"] = ("knee_shear_mm", 1e3)
     cols["knee_bending"] = ("knee_bending_deg", 180.0 / math.pi)
     return cols

@@ -341,6 +341,8 @@ class Carry(NamedTuple):
     prev_v: Any        # impact-point velocity at the previous step (m/s)
     t_rupture: Any     # (nlig,) first time peak strain >= rupture strain (s), inf if none
     lig_l_init: Any    # (nlig,) initial ligament lengths (m)
+    step_i: Any        # step counter
+    accel_hist: Any    # (nstep,) impact-level tibia acceleration, for the CFC-filtered peak
 
 
 def _impact_point(lm: LegModel, p: Params):
@@ -383,7 +385,8 @@ def initial_carry(lm: LegModel, sc: Scenario, m: mjx.Model, p: Params) -> Carry:
                 part_force=jnp.full(3, ninf, dtype))
     body, local = _impact_point(lm, p)
     _, v0 = _points(lm, k, body, local)
-    return Carry(d, fs, peaks, soft, v0, jnp.full(lm.nlig, jnp.inf, dtype), l_init)
+    return Carry(d, fs, peaks, soft, v0, jnp.full(lm.nlig, jnp.inf, dtype), l_init, jnp.zeros((), jnp.int32),
+                 jnp.zeros(sc.nstep, dtype))
 
 
 def physics_step(lm: LegModel, sc: Scenario, m: mjx.Model, p: Params, d: mjx.Data, fs: ForceState):
@@ -444,12 +447,13 @@ def make_step(lm: LegModel, sc: Scenario, m: mjx.Model, p: Params):
                   vehicle_x=c.fs.veh_x, qpos=k.qpos, xpos=k.xpos)
         rec = {name: ch[name] for name in sc.record}
         rec["time"] = t
-        return Carry(d, fs, peaks, soft, v_imp, t_rup, c.lig_l_init), rec
+        hist = jax.lax.dynamic_update_index_in_dim(c.accel_hist, acc_x, c.step_i, 0)
+        return Carry(d, fs, peaks, soft, v_imp, t_rup, c.lig_l_init, c.step_i + 1, hist), rec
 
     return step
 
 
-def finalize(lm: LegModel, c: Carry) -> dict:
+def finalize(lm: LegModel, c: Carry, dt: float) -> dict:
     """Scalar metrics (SI) of one variant from the final carry."""
     T = SOFT_PEAK_TEMPERATURE
     pk = c.peaks
@@ -473,6 +477,7 @@ def finalize(lm: LegModel, c: Carry) -> dict:
     out["condyle_medial_force"] = pk["condyle_force"][0]
     out["condyle_lateral_force"] = pk["condyle_force"][1]
     out["tibia_accel"] = pk["tibia_accel"]
+    out["tibia_accel_cfc180"] = jnp.max(jnp.abs(M.cfc_filter(c.accel_hist, C.ACCEL_CFC, dt)))
     out["knee_shear"] = pk["knee_shear"]
     out["knee_bending"] = pk["knee_bending"]
     out["max_speed"] = pk["max_speed"]
@@ -499,7 +504,7 @@ def run_one(lm: LegModel, sc: Scenario, m0: mjx.Model, p: Params, checkpoint: bo
         return c, jax.tree_util.tree_map(lambda x: x[0], recs)
 
     cN, recs = jax.lax.scan(chunk, c0, None, length=sc.nrec)
-    return finalize(lm, cN), recs
+    return finalize(lm, cN, sc.timestep), recs
 
 
 def run_batch(lm: LegModel, sc: Scenario, m0: mjx.Model, pb: Params, checkpoint: bool = False):
@@ -530,7 +535,7 @@ def run_batch(lm: LegModel, sc: Scenario, m0: mjx.Model, pb: Params, checkpoint:
 
     c0 = jax.vmap(init)(pb)
     cN, recs = jax.lax.scan(chunk, c0, None, length=sc.nrec)
-    metrics = jax.vmap(lambda c: finalize(lm, c))(cN)
+    metrics = jax.vmap(lambda c: finalize(lm, c, sc.timestep))(cN)
     return metrics, jax.tree_util.tree_map(lambda x: jnp.swapaxes(x, 0, 1), recs)
 
 
