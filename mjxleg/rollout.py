@@ -105,6 +105,17 @@ def frontend_penetration(lm: LegModel, k: Kin, p: Params, veh_x):
     return pen, q, sep, dist, curves, scale
 
 
+def _condyle_pairs(lm: LegModel):
+    """The 4 condyle contact pairs: plane points and normals (tibia_1 frame) and condyle index.
+
+    Order: medial-plateau, lateral-plateau, medial-eminence, lateral-eminence
+    (``metrics.condyle_forces`` sums them per condyle).
+    """
+    plane_local = np.stack([lm.plateau_point, lm.plateau_point, lm.eminence_point[0], lm.eminence_point[1]])
+    normal_local = np.stack([[0, 0, 1.0], [0, 0, 1.0], lm.eminence_normal[0], lm.eminence_normal[1]])
+    return plane_local, normal_local, np.array([0, 1, 0, 1])
+
+
 def custom_forces(lm: LegModel, sc: Scenario, p: Params, k: Kin, fs: ForceState):
     """All custom forces at one instant.
 
@@ -137,9 +148,7 @@ def custom_forces(lm: LegModel, sc: Scenario, p: Params, k: Kin, fs: ForceState)
     # --- condyles on the tibial plateau and the eminence planes
     cf, _ = _points(lm, k, np.full(2, lm.lig_femur_body), lm.condyle_local)
     Rt = k.xmat[lm.lig_tibia_body]
-    plane_local = np.stack([lm.plateau_point, lm.plateau_point, lm.eminence_point[0], lm.eminence_point[1]])
-    normal_local = np.stack([[0, 0, 1.0], [0, 0, 1.0], lm.eminence_normal[0], lm.eminence_normal[1]])
-    which = np.array([0, 1, 0, 1])  # condyle index of each pair (medial, lateral)
+    plane_local, normal_local, which = _condyle_pairs(lm)
     ppt = k.xpos[lm.lig_tibia_body] + plane_local @ Rt.T
     nrm = normal_local @ Rt.T
     centre = cf[which]
@@ -189,8 +198,7 @@ def custom_forces(lm: LegModel, sc: Scenario, p: Params, k: Kin, fs: ForceState)
         frc.append(fg)
 
     # --- bone bending hinges (seed 000's fracturable joint, alpha = 1 until issue 3)
-    qadr = np.array([lm.mj.jnt_qposadr[lm.mj.dof_jntid[i]] for i in lm.bend_dof])
-    ang, rate = k.qpos[qadr], k.qvel[lm.bend_dof]
+    ang, rate = k.qpos[_qadr(lm, lm.bend_dof)], k.qvel[lm.bend_dof]
     moment = F.bending_moment(ang, rate, jnp.asarray(lm.bend_stiffness) * p.bone_stiffness_scale,
                               jnp.asarray(lm.bend_damping) * jnp.sqrt(p.bone_stiffness_scale))
     qfrc = qfrc.at[lm.bend_dof].add(-moment)
@@ -199,7 +207,7 @@ def custom_forces(lm: LegModel, sc: Scenario, p: Params, k: Kin, fs: ForceState)
     kq = _knee_qadr(lm)
     qfrc = qfrc.at[lm.knee_dof].add(knee_soft_tissue(k.qpos[kq], k.qvel[lm.knee_dof]))
     if len(lm.ankle_dof):
-        aq = np.array([lm.mj.jnt_qposadr[lm.mj.dof_jntid[i]] for i in lm.ankle_dof])
+        aq = _qadr(lm, lm.ankle_dof)
         qfrc = qfrc.at[lm.ankle_dof].add(-float(C.ANKLE_STIFFNESS) * k.qpos[aq]
                                          - float(C.ANKLE_DAMPING) * k.qvel[lm.ankle_dof])
 
@@ -232,8 +240,13 @@ def variant_model(lm: LegModel, m: mjx.Model, p: Params) -> mjx.Model:
     return m.replace(body_mass=mass, body_inertia=inertia)
 
 
+def _qadr(lm: LegModel, dofs) -> np.ndarray:
+    """qpos addresses of single-DOF joints given by their dof addresses."""
+    return np.array([lm.mj.jnt_qposadr[lm.mj.dof_jntid[i]] for i in dofs], dtype=int)
+
+
 def _knee_qadr(lm):
-    return np.array([lm.mj.jnt_qposadr[lm.mj.dof_jntid[i]] for i in lm.knee_dof])
+    return _qadr(lm, lm.knee_dof)
 
 
 def _rot(axis: int, a):
@@ -278,9 +291,10 @@ def knee_energy(lm: LegModel, p: Params, q):
     toe = k * e**3 / (6 * et)
     lin = k * (et**2 / 6 + (e**2 - et**2) / 2 - et * (e - et) / 2)
     u_lig = jnp.sum(l0 * jnp.where(e <= et, toe, lin))
-    plane_pt = to_f4(jnp.stack([jnp.asarray(lm.plateau_point)] * 2 + [jnp.asarray(x) for x in lm.eminence_point]))
-    nrm = jnp.stack([jnp.array([0.0, 0.0, 1.0])] * 2 + [jnp.asarray(x) for x in lm.eminence_normal]) @ R.T
-    centre = jnp.asarray(lm.condyle_local)[np.array([0, 1, 0, 1])]
+    plane_local, normal_local, which = _condyle_pairs(lm)
+    plane_pt = to_f4(jnp.asarray(plane_local))
+    nrm = jnp.asarray(normal_local) @ R.T
+    centre = jnp.asarray(lm.condyle_local)[which]
     pen = jnp.maximum(lm.condyle_radius - jnp.sum((centre - plane_pt) * nrm, -1), 0.0)
     u_con = 0.5 * p.condyle_stiffness * jnp.sum(pen**2)
     ks = jnp.asarray(KNEE_SOFT_TISSUE_K)
