@@ -113,6 +113,7 @@ class LegModel:
     knee_dof: np.ndarray            # (6,) KNEE_JOINTS order
     ankle_dof: np.ndarray           # (0 or 2,)
     # ligaments
+    knee_in_femur: np.ndarray       # (3,) knee centre (tibia_1 origin) in the femur_4 frame
     lig_femur_body: int
     lig_tibia_body: int
     lig_femur_local: np.ndarray     # (nlig, 3)
@@ -340,7 +341,7 @@ def build(anthropometry: str = "us50m", ligament_set: str = "wittek2000", ankle_
         bend_stiffness=np.array(k_f + k_t), bend_damping=np.array(c_f + c_t),
         knee_dof=np.array([dof(n) for n in KNEE_JOINTS]),
         ankle_dof=np.array([] if ankle_locked else [dof(n) for n in ANKLE_JOINTS], dtype=int),
-        lig_femur_body=bid("femur_4"), lig_tibia_body=bid("tibia_1"),
+        knee_in_femur=knee_in_f4, lig_femur_body=bid("femur_4"), lig_tibia_body=bid("tibia_1"),
         lig_femur_local=knee_in_f4 + lig.femur, lig_tibia_local=lig.tibia.copy(),
         lig_tendon=np.array([mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_TENDON, n) for n in lig.names]),
         condyle_local=knee_in_f4 + condyles_knee, condyle_radius=cr,

@@ -279,7 +279,7 @@ def knee_energy(lm: LegModel, p: Params, q):
     ``l0 k e^3 / (6 e_t)`` in the toe region and continues with the linear law beyond it.
     """
     t, R = knee_pose(q)
-    knee = jnp.asarray(lm.lig_femur_local[0] - lm.ligaments.femur[0])  # knee centre in femur_4
+    knee = jnp.asarray(lm.knee_in_femur)
     to_f4 = lambda x: knee + t + x @ R.T  # noqa: E731  tibia_1 local -> femur_4 frame
     lg = lm.ligaments
     pt = to_f4(jnp.asarray(lm.lig_tibia_local))

@@ -68,8 +68,7 @@ def test_knee_pose_matches_mujoco_kinematics():
     rel_pos = Rf.T @ (d.xpos[t] - d.xpos[f])
     rel_rot = Rf.T @ d.xmat[t].reshape(3, 3)
     trans, R = rollout.knee_pose(jnp.asarray(q))
-    knee_in_f4 = lm.lig_femur_local[0] - lm.ligaments.femur[0]
-    np.testing.assert_allclose(knee_in_f4 + np.asarray(trans), rel_pos, atol=POSE_ATOL)
+    np.testing.assert_allclose(lm.knee_in_femur + np.asarray(trans), rel_pos, atol=POSE_ATOL)
     np.testing.assert_allclose(np.asarray(R), rel_rot, atol=POSE_ATOL)
 
 
