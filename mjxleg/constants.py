@@ -307,3 +307,52 @@ def table() -> list[tuple[str, float, str, str]]:
     return rows
 
 
+
+
+# --------------------------------------------------------------------------
+# Full-body pedestrian (issue 5): upper body, hips, walking stance
+# --------------------------------------------------------------------------
+# de Leva 1996 Table 4 (male), fractions of body mass; the arms are lumped into the torso.
+UPPER_BODY_MASS_FRACTION = MappingProxyType({
+    "pelvis": _c(0.1117, "1", f"{DELEVA}: lower trunk (omphalion - mid-hip)"),
+    "torso": _c(0.1633 + 0.1596, "1", f"{DELEVA}: middle + upper trunk"),
+    "arms": _c(2 * (0.0271 + 0.0162 + 0.0061), "1", f"{DELEVA}: 2 x (upper arm + forearm + hand), lumped in the torso"),
+    "head": _c(0.0694, "1", f"{DELEVA}: head and neck"),
+})
+# Lengths (m) of the US 50th male (de Leva's 1741 mm reference body); scaled per anthropometry so the
+# vertex lies at the stature (model.build).
+LOWER_TRUNK_LENGTH = _c(0.1457, "m", f"{DELEVA}: lower trunk, omphalion to mid-hip (lumbar joint height)")
+TRUNK_LENGTH = _c(0.5319, "m", f"{DELEVA}: trunk, mid-hip to C7 (neck joint height)")
+TRUNK_COM_FROM_C7 = _c(0.4486, "1", f"{DELEVA}: trunk CoM, fraction of trunk length from C7")
+LOWER_TRUNK_COM_FROM_OMPH = _c(0.6115, "1", f"{DELEVA}: lower-trunk CoM, fraction of its length from the omphalion")
+TRUNK_RG = (_c(0.372, "1", f"{DELEVA}: trunk radius of gyration, sagittal"),
+            _c(0.347, "1", f"{DELEVA}: trunk, transverse"), _c(0.191, "1", f"{DELEVA}: trunk, longitudinal"))
+HEAD_LENGTH = _c(0.2033, "m", f"{DELEVA}: head, vertex to mid-gonion")
+HEAD_COM_FROM_VERTEX = _c(0.5976, "1", f"{DELEVA}: head CoM, fraction of head length from the vertex")
+HEAD_RG = (_c(0.362, "1", f"{DELEVA}: head radius of gyration, sagittal"),
+           _c(0.376, "1", f"{DELEVA}: head, transverse"), _c(0.312, "1", f"{DELEVA}: head, longitudinal"))
+ARM_COM_BELOW_SHOULDER = _c(
+    0.298, "m", f"derived from {DELEVA}: mass-weighted CoM of upper arm, forearm and hand hanging straight")
+SHOULDER_HALF_WIDTH = _c(0.195, "m", "ASSUMPTION: half the biacromial breadth of a 50th male (~0.39 m)")
+SHOULDER_BELOW_C7 = _c(0.05, "m", "ASSUMPTION: shoulder joint centres 50 mm below C7")
+HIP_JOINT_SEPARATION = _c(
+    0.175, "m", "ASSUMPTION: hip joint centres ~0.1 x stature apart (adult males 160-190 mm, Harrington et al. 2007, "
+    "J Biomech 40:595); scaled by stature")
+PELVIS_HALF_BREADTH = _c(0.16, "m", "ASSUMPTION: half the hip breadth of a 50th male (~0.35 m), flesh contact")
+PELVIS_RADIUS = _c(0.10, "m", "ASSUMPTION: flesh radius of the pelvis contact capsule")
+TORSO_RADIUS = _c(0.12, "m", "ASSUMPTION: chest depth ~0.24 m")
+HEAD_RADIUS = _c(0.09, "m", "ASSUMPTION: head breadth ~0.155 m, depth ~0.195 m")
+HIP_STIFFNESS = _c(50.0, "N m/rad", "ASSUMPTION: passive hip resistance (no muscle tone), each axis")
+HIP_DAMPING = _c(5.0, "N m s/rad", "ASSUMPTION")
+LUMBAR_STIFFNESS = _c(
+    300.0, "N m/rad", "ASSUMPTION: passive lumbar bending ~5 N m/deg, of the order of in-vitro lumbar spine "
+    "flexion stiffness (McGill 1994 order of magnitude)")
+LUMBAR_DAMPING = _c(10.0, "N m s/rad", "ASSUMPTION")
+NECK_STIFFNESS = _c(30.0, "N m/rad", "ASSUMPTION: passive neck ~0.5 N m/deg")
+NECK_DAMPING = _c(1.0, "N m s/rad", "ASSUMPTION")
+WALKING_HIP_FLEXION = _c(
+    0.35, "rad", "ASSUMPTION: ~20 deg hip flexion of the forward (non-struck) leg, hip flexion at heel strike "
+    "20-25 deg (Perry & Burnfield 2010, Gait Analysis); seed 004 Fig. 3b gives no angle")
+BONNET_STIFFNESS = _c(1.0e5, "N/m", "ASSUMPTION: bonnet top ~100 N/mm against the pelvis, torso and head")
+BONNET_DAMPING = _c(1.0e3, "N s/m", "ASSUMPTION")
+BONNET_DEPTH = _c(0.15, "m", "definition: a point deeper than this under the bonnet top is not on the bonnet")

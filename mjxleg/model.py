@@ -129,6 +129,19 @@ class LegModel:
     foot_points: np.ndarray         # (4, 3)
     foot_point_radius: float
     frontend_radius: np.ndarray     # (3,) bumper, BLE, LBS cylinder radii (m)
+    # the whole body (the fields above are those of the struck leg, limbs[0])
+    body: str = "limb"              # "limb" (isolated leg) or "full" (pedestrian)
+    limbs: tuple = ()               # (Limb, ...): the struck left leg first, then the right leg
+    contact_body: np.ndarray = None   # (nc,) every segment the front-end can strike
+    contact_a: np.ndarray = None      # (nc, 3)
+    contact_b: np.ndarray = None      # (nc, 3)
+    contact_radius: np.ndarray = None  # (nc,)
+    passive_dof: np.ndarray = None    # (np,) hips, lumbar and neck hinges with passive stiffness
+    passive_stiffness: np.ndarray = None
+    passive_damping: np.ndarray = None
+    bonnet_body: np.ndarray = None    # (nb,) upper-body contact spheres that can land on the bonnet top
+    bonnet_local: np.ndarray = None   # (nb, 3)
+    bonnet_radius: np.ndarray = None  # (nb,)
 
     @property
     def nlig(self) -> int:
@@ -143,11 +156,12 @@ def _fmt(v) -> str:
     return " ".join(f"{x:.6g}" for x in np.atleast_1d(v))
 
 
-def _body_xml(name, pos, inertial, joints, geoms, children, extra=""):
+def _body_xml(name, pos, inertial, joints, geoms, children, extra="", quat=None):
     mi, ipos, inert = inertial
     j = "".join(joints)
     g = "".join(geoms)
-    return (f'<body name="{name}" pos="{_fmt(pos)}">{j}'
+    q = "" if quat is None else f' quat="{_fmt(quat)}"'
+    return (f'<body name="{name}" pos="{_fmt(pos)}"{q}>{j}'
             f'<inertial pos="{_fmt(ipos)}" mass="{mi:.6g}" diaginertia="{_fmt(inert)}"/>'
             f'{g}{extra}{children}</body>')
 
@@ -165,29 +179,32 @@ def _capsule(name, length, radius, rgba):
             f'contype="0" conaffinity="0" rgba="{rgba}"/>')
 
 
-@functools.lru_cache(maxsize=16)
-def build(anthropometry: str = "us50m", ligament_set: str = "wittek2000", ankle_locked: bool = False,
-          frontend: str = "shape1", timestep: float = float(C.DEFAULT_TIMESTEP)) -> LegModel:
-    """Build the isolated-limb model.
+def _quat_x(angle: float) -> tuple:
+    return (math.cos(angle / 2), math.sin(angle / 2), 0.0, 0.0)
 
-    Args:
-      anthropometry: key of ``constants.ANTHROPOMETRIES`` (``"us50m"`` or ``"cn50m"``).
-      ligament_set: ``"wittek2000"`` (seed 002) or ``"lenhart2015"``.
-      ankle_locked: build without ankle joints (foot welded to the tibia).
-      frontend: key of ``constants.FRONTENDS``; only sets the drawn geometry (the force laws
-        take heights from ``Params``).
-      timestep: integrator step (s).
 
-    Returns:
-      A :class:`LegModel`.
+MIRROR = np.array([-1.0, 1.0, 1.0])  # the right leg is the left one reflected in the sagittal plane x = 0
+
+
+def _limb_xml(an, lig, *, prefix: str, mirror: bool, ankle_locked: bool, root_pos, root_joints,
+              root_quat=None, foot_quat=None, buttock: bool = False):
+    """MJCF of one leg (femur_1 ... foot) and its build-time data.
+
+    The right leg (``mirror=True``) is the left one reflected in x: points have x negated, slide axes
+    are reflected (S a) and hinge axes are reflected and reversed (-S a), so that the same joint
+    values give the mirrored pose; the knee equilibrium, the sign conventions (valgus positive) and
+    all force laws are therefore the same for both legs.
     """
-    if anthropometry not in C.ANTHROPOMETRIES:
-        raise ValueError(f"anthropometry must be one of {sorted(C.ANTHROPOMETRIES)}, got {anthropometry!r}")
-    if frontend not in C.FRONTENDS:
-        raise ValueError(f"frontend must be one of {sorted(C.FRONTENDS)}, got {frontend!r}")
-    an = C.ANTHROPOMETRIES[anthropometry]
-    fe = C.FRONTENDS[frontend]
-    lig = anatomy.ligament_geometry(an, ligament_set)
+    S = MIRROR if mirror else np.ones(3)
+
+    def pt(v):
+        return np.asarray(v, float) * S
+
+    def hax(a):
+        return -S * np.asarray(a, float) if mirror else np.asarray(a, float)
+
+    def sax(a):
+        return S * np.asarray(a, float)
 
     Lt, Ls, Lf = an.thigh_length, an.shank_length, an.foot_length
     fb = [0.0, *C.FEMUR_SECTIONS.values(), 1.0]
@@ -197,6 +214,7 @@ def build(anthropometry: str = "us50m", ligament_set: str = "wittek2000", ankle_
     frad = [float(r) for r in C.THIGH_RADIUS]
     srad = [float(r) for r in C.SHANK_RADIUS]
     bone_rgba = "0.85 0.75 0.6 1"
+    flesh_rgba = "0.9 0.7 0.6 0.5" if not mirror else "0.75 0.7 0.65 0.5"
 
     # bending hinge stiffness: EI over the beam length each hinge represents
     def hinge_k(pieces, ei):
@@ -226,61 +244,259 @@ def build(anthropometry: str = "us50m", ligament_set: str = "wittek2000", ankle_
               an.foot_mass * (an.foot_rg[1] * Lf) ** 2)
     pr = float(C.FOOT_CONTACT_RADIUS)
     hw = float(C.FOOT_CONTACT_HALF_WIDTH)
-    foot_pts = np.array([[sx, y, -ah + pr] for y in (heel_y + pr, toe_y - pr) for sx in (hw, -hw)])
-    ankle_j = [] if ankle_locked else [_hinge("ankle_flex", (1, 0, 0)), _hinge("ankle_inv", (0, 1, 0))]
-    foot_geom = [f'<geom name="foot" type="box" pos="0 {0.5 * (heel_y + toe_y):.6g} {-ah / 2:.6g}" '
+    foot_pts = np.array([[sx, y, -ah + pr] for y in (heel_y + pr, toe_y - pr) for sx in (hw, -hw)]) * S
+    ankle_j = [] if ankle_locked else [_hinge(f"{prefix}ankle_flex", hax((1, 0, 0))),
+                                       _hinge(f"{prefix}ankle_inv", hax((0, 1, 0)))]
+    foot_geom = [f'<geom name="{prefix}foot" type="box" pos="0 {0.5 * (heel_y + toe_y):.6g} {-ah / 2:.6g}" '
                  f'size="0.04 {0.5 * (toe_y - heel_y):.6g} {ah / 2:.6g}" contype="0" conaffinity="0" '
                  f'rgba="{bone_rgba}"/>']
-    body = _body_xml("foot", (0, 0, -tib[-1][3]), (an.foot_mass, foot_com, foot_I), ankle_j, foot_geom, "")
+    body = _body_xml(f"{prefix}foot", (0, 0, -tib[-1][3]), (an.foot_mass, foot_com, foot_I), ankle_j, foot_geom, "",
+                     quat=foot_quat)
 
     # --- tibia pieces, distal to proximal
+    ph = anatomy.plateau_height(an)
     for i in reversed(range(5)):
         mi, ci, inert, li = tib[i]
         if i == 0:
-            joints = [_slide("knee_tx", (1, 0, 0)), _slide("knee_ty", (0, 1, 0)), _slide("knee_tz", (0, 0, 1)),
-                      _hinge("knee_valgus", (0, 1, 0)), _hinge("knee_flex", (1, 0, 0)),
-                      _hinge("knee_rot", (0, 0, 1))]
+            joints = [_slide(f"{prefix}knee_tx", sax((1, 0, 0))), _slide(f"{prefix}knee_ty", sax((0, 1, 0))),
+                      _slide(f"{prefix}knee_tz", sax((0, 0, 1))),
+                      _hinge(f"{prefix}knee_valgus", hax((0, 1, 0))), _hinge(f"{prefix}knee_flex", hax((1, 0, 0))),
+                      _hinge(f"{prefix}knee_rot", hax((0, 0, 1)))]
             pos = (0, 0, -fem[-1][3])
-            sites = "".join(f'<site name="{n}_tib" pos="{_fmt(lig.tibia[j])}" size="0.002"/>'
+            sites = "".join(f'<site name="{prefix}{n}_tib" pos="{_fmt(pt(lig.tibia[j]))}" size="0.002"/>'
                             for j, n in enumerate(lig.names))
-            sites += f'<site name="plateau" pos="0 0 {anatomy.plateau_height(an):.6g}" size="0.003"/>'
+            sites += f'<site name="{prefix}plateau" pos="0 0 {ph:.6g}" size="0.003"/>'
         else:
-            joints = [_hinge(list(C.TIBIA_SECTIONS)[i - 1], (0, 1, 0))]
+            joints = [_hinge(prefix + list(C.TIBIA_SECTIONS)[i - 1], hax((0, 1, 0)))]
             pos = (0, 0, -tib[i - 1][3])
             sites = ""
-        geoms = [_capsule(f"tibia_{i + 1}", li, srad[i], "0.9 0.7 0.6 0.5")]
-        body = _body_xml(f"tibia_{i + 1}", pos, (mi, (0, 0, -ci), inert), joints, geoms, body, sites)
+        geoms = [_capsule(f"{prefix}tibia_{i + 1}", li, srad[i], flesh_rgba)]
+        body = _body_xml(f"{prefix}tibia_{i + 1}", pos, (mi, (0, 0, -ci), inert), joints, geoms, body, sites)
 
     # --- femur pieces
     cr = float(C.CONDYLE_RADIUS)
     half = 0.5 * float(C.CONDYLE_SPACING)
-    z_cond = anatomy.plateau_height(an) + cr  # knee frame
+    z_cond = ph + cr  # knee frame
     knee_in_f4 = np.array([0.0, 0.0, -fem[-1][3]])
-    condyles_knee = np.array([[half, 0.0, z_cond], [-half, 0.0, z_cond]])  # medial (+x), lateral
+    condyles_knee = np.array([[half, 0.0, z_cond], [-half, 0.0, z_cond]]) * S  # medial, lateral
     for i in reversed(range(4)):
         mi, ci, inert, li = fem[i]
+        quat = None
         if i == 0:
-            joints = ['<freejoint name="root"/>']
-            pos = (0, 0, an.hip_height)
+            joints = list(root_joints)
+            pos = root_pos
+            quat = root_quat
         else:
-            joints = [_hinge(list(C.FEMUR_SECTIONS)[i - 1], (0, 1, 0))]
+            joints = [_hinge(prefix + list(C.FEMUR_SECTIONS)[i - 1], hax((0, 1, 0)))]
             pos = (0, 0, -fem[i - 1][3])
-        geoms = [_capsule(f"femur_{i + 1}", li, frad[i], "0.9 0.7 0.6 0.5")]
+        geoms = [_capsule(f"{prefix}femur_{i + 1}", li, frad[i], flesh_rgba)]
         extra = ""
         if i == 3:
-            extra = "".join(f'<site name="{n}_fem" pos="{_fmt(knee_in_f4 + lig.femur[j])}" size="0.002"/>'
+            extra = "".join(f'<site name="{prefix}{n}_fem" pos="{_fmt(knee_in_f4 + pt(lig.femur[j]))}" size="0.002"/>'
                             for j, n in enumerate(lig.names))
             extra += "".join(
-                f'<geom name="condyle_{side}" type="sphere" pos="{_fmt(knee_in_f4 + condyles_knee[k])}" '
+                f'<geom name="{prefix}condyle_{side}" type="sphere" pos="{_fmt(knee_in_f4 + condyles_knee[k])}" '
                 f'size="{cr}" contype="0" conaffinity="0" rgba="0.95 0.95 0.9 1"/>'
                 for k, side in enumerate(("medial", "lateral")))
-        if i == 0:
+        if i == 0 and buttock:
             bm = BUTTOCK_COMPILE_MASS
             bi = 0.4 * bm * BUTTOCK_RADIUS**2
             extra += (f'<body name="buttock" pos="0 0 0"><inertial pos="0 0 0" mass="{bm}" '
                       f'diaginertia="{bi} {bi} {bi}"/><geom name="buttock" type="sphere" size="{BUTTOCK_RADIUS}" '
                       f'contype="0" conaffinity="0" rgba="0.6 0.6 0.8 0.4"/></body>')
-        body = _body_xml(f"femur_{i + 1}", pos, (mi, (0, 0, -ci), inert), joints, geoms, body, extra)
+        body = _body_xml(f"{prefix}femur_{i + 1}", pos, (mi, (0, 0, -ci), inert), joints, geoms, body, extra, quat)
+
+    tendons = "".join(
+        f'<spatial name="{prefix}{n}" width="0.0015" rgba="0.8 0.2 0.2 1">'
+        f'<site site="{prefix}{n}_fem"/><site site="{prefix}{n}_tib"/></spatial>' for n in lig.names)
+    em_h = float(C.EMINENCE_HEIGHT)
+    em_w = float(C.EMINENCE_HALF_WIDTH)
+    slope = math.atan2(em_h, em_w)
+    # plane facing the medial condyle (x > 0 on the left leg): through the apex, normal tilted medially
+    em_pt = np.array([[0.0, 0.0, ph + em_h], [0.0, 0.0, ph + em_h]])
+    em_n = np.array([[math.sin(slope), 0.0, math.cos(slope)], [-math.sin(slope), 0.0, math.cos(slope)]]) * S
+    data = dict(pieces=fem + tib, frad=frad, srad=srad, k=k_f + k_t, c=c_f + c_t, knee_in_f4=knee_in_f4,
+                condyles=knee_in_f4 + condyles_knee, cr=cr, ph=ph, em_pt=em_pt, em_n=em_n, foot_pts=foot_pts, pr=pr,
+                lig_femur=knee_in_f4 + lig.femur * S, lig_tibia=lig.tibia * S)
+    return body, tendons, data
+
+
+def _limb(mj, lig, prefix, mirrored, ankle_locked, data) -> Limb:
+    def bid(n):
+        return mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_BODY, prefix + n)
+
+    def dof(n):
+        return int(mj.jnt_dofadr[mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_JOINT, prefix + n)])
+
+    seg_len = np.array([p[3] for p in data["pieces"]])
+    seg_b = np.zeros((9, 3))
+    seg_b[:, 2] = -seg_len
+    return Limb(
+        prefix=prefix, mirrored=mirrored,
+        segment_body=np.array([bid(n) for n in SEGMENT_BODIES]), segment_a=np.zeros((9, 3)), segment_b=seg_b,
+        segment_radius=np.array(data["frad"] + data["srad"]),
+        bend_dof=np.array([dof(n) for n in SECTIONS]),
+        bend_stiffness=np.array(data["k"]), bend_damping=np.array(data["c"]),
+        knee_dof=np.array([dof(n) for n in KNEE_JOINTS]),
+        ankle_dof=np.array([] if ankle_locked else [dof(n) for n in ANKLE_JOINTS], dtype=int),
+        knee_in_femur=data["knee_in_f4"], lig_femur_body=bid("femur_4"), lig_tibia_body=bid("tibia_1"),
+        lig_femur_local=data["lig_femur"], lig_tibia_local=data["lig_tibia"],
+        lig_tendon=np.array([mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_TENDON, prefix + n) for n in lig.names]),
+        condyle_local=data["condyles"], condyle_radius=data["cr"],
+        plateau_point=np.array([0.0, 0.0, data["ph"]]), eminence_point=data["em_pt"], eminence_normal=data["em_n"],
+        foot_body=bid("foot"), foot_points=data["foot_pts"], foot_point_radius=data["pr"],
+    )
+
+
+def _upper_body_xml(an, hip_sep: float):
+    """MJCF of the pelvis (free root), torso (arms lumped) and head, and the build-time data.
+
+    Masses are de Leva's fractions of the body mass; lengths are de Leva's, scaled so that the
+    vertex lies at the stature of the anthropometry.  Frames: x medial->lateral of the struck (left)
+    leg reversed (x points to the pedestrian's right), y anterior, z up.
+    """
+    M = an.body_mass
+    fr = {k: float(v) for k, v in C.UPPER_BODY_MASS_FRACTION.items()}
+    us_above_hip = C.US50M.stature - C.US50M.hip_height
+    s = (an.stature - an.hip_height) / us_above_hip           # length scale of the upper body
+    Llt = float(C.LOWER_TRUNK_LENGTH) * s
+    Ltr = float(C.TRUNK_LENGTH) * s
+    # pelvis: lower trunk, CoM above the mid-hip point
+    m_pel = fr["pelvis"] * M
+    z_pel = (1.0 - float(C.LOWER_TRUNK_COM_FROM_OMPH)) * Llt
+    rg = [float(r) for r in C.TRUNK_RG]
+    hb = float(C.PELVIS_HALF_BREADTH) * s
+    I_pel = (m_pel * (rg[0] * Llt) ** 2 + m_pel * hb**2 / 4, m_pel * (rg[1] * Llt) ** 2 + m_pel * hb**2 / 4,
+             m_pel * hb**2 / 2)
+    # torso (middle + upper trunk) with the arms lumped in: CoM from de Leva's whole-trunk CoM
+    m_tr = fr["torso"] * M
+    z_trunk = (1.0 - float(C.TRUNK_COM_FROM_C7)) * Ltr                    # above mid-hip
+    z_tr_hip = ((fr["pelvis"] + fr["torso"]) * z_trunk - fr["pelvis"] * z_pel) / fr["torso"]
+    m_arm = fr["arms"] * M
+    z_arm_hip = Ltr - float(C.SHOULDER_BELOW_C7) * s - float(C.ARM_COM_BELOW_SHOULDER) * s
+    xs = float(C.SHOULDER_HALF_WIDTH) * s
+    m_t = m_tr + m_arm
+    z_t_hip = (m_tr * z_tr_hip + m_arm * z_arm_hip) / m_t
+    Lt = Ltr - Llt
+    I_t = [m_tr * (rg[i] * Lt) ** 2 for i in range(3)]
+    d_tr, d_arm = z_tr_hip - z_t_hip, z_arm_hip - z_t_hip
+    I_t[0] += m_tr * d_tr**2 + m_arm * d_arm**2                 # about x: vertical offsets
+    I_t[1] += m_tr * d_tr**2 + m_arm * (d_arm**2 + xs**2)       # about y: vertical and lateral
+    I_t[2] += m_arm * xs**2                                      # about z: lateral
+    # head (and neck) on the neck joint at C7
+    m_h = fr["head"] * M
+    Lh = float(C.HEAD_LENGTH) * s
+    z_h_c7 = (an.stature - an.hip_height) - Ltr - float(C.HEAD_COM_FROM_VERTEX) * Lh
+    hrg = [float(r) for r in C.HEAD_RG]
+    I_h = tuple(m_h * (r * Lh) ** 2 for r in hrg)
+    pr, tr, hr = float(C.PELVIS_RADIUS), float(C.TORSO_RADIUS), float(C.HEAD_RADIUS)
+    rgba = "0.55 0.6 0.75 0.6"
+    head = _body_xml("head", (0, 0, Lt), (m_h, (0, 0, z_h_c7), I_h),
+                     [_hinge("neck_flex", (1, 0, 0)), _hinge("neck_lat", (0, 1, 0)), _hinge("neck_rot", (0, 0, 1))],
+                     [f'<geom name="head" type="sphere" pos="0 0 {z_h_c7:.6g}" size="{hr}" contype="0" '
+                      f'conaffinity="0" rgba="{rgba}"/>'], "")
+    torso = _body_xml("torso", (0, 0, Llt), (m_t, (0, 0, z_t_hip - Llt), tuple(I_t)),
+                      [_hinge("lumbar_flex", (1, 0, 0)), _hinge("lumbar_lat", (0, 1, 0)),
+                       _hinge("lumbar_rot", (0, 0, 1))],
+                      [f'<geom name="torso" type="capsule" fromto="0 0 {tr:.6g} 0 0 {Lt - tr:.6g}" size="{tr}" '
+                       f'contype="0" conaffinity="0" rgba="{rgba}"/>',
+                       f'<geom name="arms" type="capsule" fromto="{-xs:.6g} 0 {z_arm_hip - Llt:.6g} {xs:.6g} 0 '
+                       f'{z_arm_hip - Llt:.6g}" size="0.04" contype="0" conaffinity="0" rgba="{rgba}"/>'], head)
+    pel_geom = (f'<geom name="pelvis" type="capsule" fromto="{-hb + pr:.6g} 0 {z_pel:.6g} {hb - pr:.6g} 0 {z_pel:.6g}" '
+                f'size="{pr}" contype="0" conaffinity="0" rgba="{rgba}"/>')
+    data = dict(m_pel=m_pel, z_pel=z_pel, I_pel=I_pel, hb=hb, torso_len=Lt, z_lumbar=Llt, z_head=z_h_c7,
+                upper_mass=m_pel + m_t + m_h)
+    return pel_geom, torso, data
+
+
+@dataclasses.dataclass(frozen=True)
+class Limb:
+    """Static indices of one leg (all numpy).  Local positions are in the named body's frame."""
+
+    prefix: str
+    mirrored: bool
+    segment_body: np.ndarray        # (9,) body id of femur_1..4, tibia_1..5
+    segment_a: np.ndarray           # (9, 3) proximal end of each segment axis (local)
+    segment_b: np.ndarray           # (9, 3) distal end (local)
+    segment_radius: np.ndarray      # (9,) flesh radius (m)
+    bend_dof: np.ndarray            # (7,) dof address of each bending hinge (SECTIONS order)
+    bend_stiffness: np.ndarray      # (7,) N m/rad
+    bend_damping: np.ndarray        # (7,) N m s/rad
+    knee_dof: np.ndarray            # (6,) KNEE_JOINTS order
+    ankle_dof: np.ndarray           # (0 or 2,)
+    knee_in_femur: np.ndarray       # (3,) knee centre (tibia_1 origin) in the femur_4 frame
+    lig_femur_body: int
+    lig_tibia_body: int
+    lig_femur_local: np.ndarray     # (nlig, 3)
+    lig_tibia_local: np.ndarray     # (nlig, 3)
+    lig_tendon: np.ndarray          # (nlig,) tendon ids
+    condyle_local: np.ndarray       # (2, 3): medial, lateral (femur_4 frame)
+    condyle_radius: float
+    plateau_point: np.ndarray       # (3,) tibia_1 frame
+    eminence_point: np.ndarray      # (2, 3)
+    eminence_normal: np.ndarray     # (2, 3)
+    foot_body: int
+    foot_points: np.ndarray         # (4, 3) foot-ground contact spheres (foot frame)
+    foot_point_radius: float
+
+
+BODIES = ("limb", "full")
+
+
+@functools.lru_cache(maxsize=16)
+def build(anthropometry: str = "us50m", ligament_set: str = "wittek2000", ankle_locked: bool = False,
+          frontend: str = "shape1", timestep: float = float(C.DEFAULT_TIMESTEP), body: str = "limb") -> LegModel:
+    """Build the isolated-limb model, or the full-body pedestrian.
+
+    Args:
+      anthropometry: key of ``constants.ANTHROPOMETRIES`` (``"us50m"`` or ``"cn50m"``).
+      ligament_set: ``"wittek2000"`` (seed 002) or ``"lenhart2015"``.
+      ankle_locked: build without ankle joints (foot welded to the tibia).
+      frontend: key of ``constants.FRONTENDS``; only sets the drawn geometry (the force laws
+        take heights from ``Params``).
+      timestep: integrator step (s).
+      body: ``"limb"`` (the struck leg, free, with the buttock mass at the hip) or ``"full"``
+        (pelvis, torso with lumped arms, head, and both legs built from the same limb model; the
+        struck left leg straight, the right leg forward in walking stance).
+
+    Returns:
+      A :class:`LegModel`.
+    """
+    if anthropometry not in C.ANTHROPOMETRIES:
+        raise ValueError(f"anthropometry must be one of {sorted(C.ANTHROPOMETRIES)}, got {anthropometry!r}")
+    if frontend not in C.FRONTENDS:
+        raise ValueError(f"frontend must be one of {sorted(C.FRONTENDS)}, got {frontend!r}")
+    if body not in BODIES:
+        raise ValueError(f"body must be one of {BODIES}, got {body!r}")
+    an = C.ANTHROPOMETRIES[anthropometry]
+    fe = C.FRONTENDS[frontend]
+    lig = anatomy.ligament_geometry(an, ligament_set)
+    full = body == "full"
+
+    hip_sep = float(C.HIP_JOINT_SEPARATION) * an.stature / C.US50M.stature
+    if not full:
+        leg, tendons, ldata = _limb_xml(an, lig, prefix="", mirror=False, ankle_locked=ankle_locked,
+                                        root_pos=(0, 0, an.hip_height), root_joints=['<freejoint name="root"/>'],
+                                        buttock=True)
+        body_xml = leg
+        datas = [("", False, ldata)]
+    else:
+        def hipj(pre, S):  # hip flexion, abduction, rotation; mirrored (-S a) on the right
+            return [_hinge(f"{pre}hip_flex", (1, 0, 0)), _hinge(f"{pre}hip_abd", (0, S, 0)),
+                    _hinge(f"{pre}hip_rot", (0, 0, S))]
+
+        left, ten_l, dl = _limb_xml(an, lig, prefix="", mirror=False, ankle_locked=ankle_locked,
+                                    root_pos=(-hip_sep / 2, 0, 0), root_joints=hipj("", 1))
+        th = float(C.WALKING_HIP_FLEXION)
+        right, ten_r, dr = _limb_xml(an, lig, prefix="r_", mirror=True, ankle_locked=ankle_locked,
+                                     root_pos=(hip_sep / 2, 0, 0), root_joints=hipj("r_", -1),
+                                     root_quat=_quat_x(th), foot_quat=_quat_x(-th))
+        pel_geom, torso, udata = _upper_body_xml(an, hip_sep)
+        body_xml = _body_xml("pelvis", (hip_sep / 2, 0, an.hip_height),
+                             (udata["m_pel"], (0, 0, udata["z_pel"]), udata["I_pel"]),
+                             ['<freejoint name="root"/>'], [pel_geom], left + right + torso)
+        tendons = ten_l + ten_r
+        datas = [("", False, dl), ("r_", True, dr)]
 
     # --- vehicle (mocap; its motion is integrated in JAX) and ground
     veh_geoms = ""
@@ -291,10 +507,12 @@ def build(anthropometry: str = "us50m", ligament_set: str = "wittek2000", ankle_
         x = -sb - r
         veh_geoms += (f'<geom name="{part}" type="capsule" fromto="{x:.6g} -0.4 {h:.6g} {x:.6g} 0.4 {h:.6g}" '
                       f'size="{r}" contype="0" conaffinity="0" rgba="0.3 0.3 0.35 1"/>')
-    tendons = "".join(
-        f'<spatial name="{n}" width="0.0015" rgba="0.8 0.2 0.2 1">'
-        f'<site site="{n}_fem"/><site site="{n}_tib"/></spatial>' for n in lig.names)
-    xml = f"""<mujoco model="mjxleg_{anthropometry}">
+    if full:  # the bonnet top behind the BLE, drawn (its contact is a force law in JAX)
+        zb = fe.ble_height + fe.ble_radius
+        xb = -fe.ble_setback - fe.ble_radius
+        veh_geoms += (f'<geom name="bonnet" type="box" pos="{xb - 0.6:.6g} 0 {zb - 0.01:.6g}" size="0.6 0.6 0.01" '
+                      f'contype="0" conaffinity="0" rgba="0.3 0.3 0.35 0.5"/>')
+    xml = f"""<mujoco model="mjxleg_{anthropometry}_{body}">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{timestep:.6g}" gravity="0 0 {-float(C.G0):.6g}" integrator="Euler">
     <flag contact="disable" constraint="disable" eulerdamp="disable"/>
@@ -306,7 +524,7 @@ def build(anthropometry: str = "us50m", ligament_set: str = "wittek2000", ankle_
     <body name="vehicle" mocap="true" pos="-0.2 0 0">
       <inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/>{veh_geoms}
     </body>
-    {body}
+    {body_xml}
   </worldbody>
   <tendon>{tendons}</tendon>
 </mujoco>"""
@@ -318,34 +536,51 @@ def build(anthropometry: str = "us50m", ligament_set: str = "wittek2000", ankle_
     def dof(n):
         return int(mj.jnt_dofadr[mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_JOINT, n)])
 
-    pieces = fem + tib
-    seg_len = np.array([p[3] for p in pieces])
-    seg_a = np.zeros((9, 3))
-    seg_b = np.zeros((9, 3))
-    seg_b[:, 2] = -seg_len
-    # the femoral condyle piece and the tibial plateau piece end / start at the knee centre
-    em_h = float(C.EMINENCE_HEIGHT)
-    em_w = float(C.EMINENCE_HALF_WIDTH)
-    ph = anatomy.plateau_height(an)
-    slope = math.atan2(em_h, em_w)
-    # plane facing the medial condyle (x > 0): through the apex, normal tilted towards +x
-    em_pt = np.array([[0.0, 0.0, ph + em_h], [0.0, 0.0, ph + em_h]])
-    em_n = np.array([[math.sin(slope), 0.0, math.cos(slope)], [-math.sin(slope), 0.0, math.cos(slope)]])
+    limbs = tuple(_limb(mj, lig, pre, mir, ankle_locked, dd) for pre, mir, dd in datas)
+    L0 = limbs[0]
+    # front-end contact segments: every leg segment, and for the full body the pelvis and torso
+    c_body = [lb.segment_body for lb in limbs]
+    c_a = [lb.segment_a for lb in limbs]
+    c_b = [lb.segment_b for lb in limbs]
+    c_r = [lb.segment_radius for lb in limbs]
+    passive, bonnet = [], []
+    if full:
+        hb, pr = udata["hb"], float(C.PELVIS_RADIUS)
+        tr = float(C.TORSO_RADIUS)
+        c_body += [np.array([bid("pelvis"), bid("torso")])]
+        c_a += [np.array([[-hb + pr, 0, udata["z_pel"]], [0, 0, tr]])]
+        c_b += [np.array([[hb - pr, 0, udata["z_pel"]], [0, 0, udata["torso_len"] - tr]])]
+        c_r += [np.array([pr, tr])]
+        for pre in ("", "r_"):
+            passive += [(dof(f"{pre}hip_{a}"), float(C.HIP_STIFFNESS), float(C.HIP_DAMPING))
+                        for a in ("flex", "abd", "rot")]
+        passive += [(dof(f"lumbar_{a}"), float(C.LUMBAR_STIFFNESS), float(C.LUMBAR_DAMPING))
+                    for a in ("flex", "lat", "rot")]
+        passive += [(dof(f"neck_{a}"), float(C.NECK_STIFFNESS), float(C.NECK_DAMPING)) for a in ("flex", "lat", "rot")]
+        bonnet = [(bid("pelvis"), (-hb + pr, 0, udata["z_pel"]), pr), (bid("pelvis"), (hb - pr, 0, udata["z_pel"]), pr),
+                  (bid("torso"), (0, 0, tr), tr), (bid("torso"), (0, 0, udata["torso_len"] - tr), tr),
+                  (bid("head"), (0, 0, udata["z_head"]), float(C.HEAD_RADIUS))]
     veh = bid("vehicle")
+    pv = np.array(passive, dtype=float).reshape(-1, 3)
+    bn = bonnet or []
     return LegModel(
         mj=mj, xml=xml, anthro=an, ligaments=lig, ankle_locked=ankle_locked,
-        segment_body=np.array([bid(n) for n in SEGMENT_BODIES]),
-        segment_a=seg_a, segment_b=seg_b, segment_radius=np.array(frad + srad),
-        buttock_body=bid("buttock"), foot_body=bid("foot"), vehicle_mocap=int(mj.body_mocapid[veh]),
-        bend_dof=np.array([dof(n) for n in SECTIONS]),
-        bend_stiffness=np.array(k_f + k_t), bend_damping=np.array(c_f + c_t),
-        knee_dof=np.array([dof(n) for n in KNEE_JOINTS]),
-        ankle_dof=np.array([] if ankle_locked else [dof(n) for n in ANKLE_JOINTS], dtype=int),
-        knee_in_femur=knee_in_f4, lig_femur_body=bid("femur_4"), lig_tibia_body=bid("tibia_1"),
-        lig_femur_local=knee_in_f4 + lig.femur, lig_tibia_local=lig.tibia.copy(),
-        lig_tendon=np.array([mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_TENDON, n) for n in lig.names]),
-        condyle_local=knee_in_f4 + condyles_knee, condyle_radius=cr,
-        plateau_point=np.array([0.0, 0.0, ph]), eminence_point=em_pt, eminence_normal=em_n,
-        foot_points=foot_pts, foot_point_radius=pr,
+        segment_body=L0.segment_body, segment_a=L0.segment_a, segment_b=L0.segment_b,
+        segment_radius=L0.segment_radius,
+        buttock_body=bid("buttock") if not full else -1, foot_body=L0.foot_body,
+        vehicle_mocap=int(mj.body_mocapid[veh]),
+        bend_dof=L0.bend_dof, bend_stiffness=L0.bend_stiffness, bend_damping=L0.bend_damping,
+        knee_dof=L0.knee_dof, ankle_dof=L0.ankle_dof,
+        knee_in_femur=L0.knee_in_femur, lig_femur_body=L0.lig_femur_body, lig_tibia_body=L0.lig_tibia_body,
+        lig_femur_local=L0.lig_femur_local, lig_tibia_local=L0.lig_tibia_local, lig_tendon=L0.lig_tendon,
+        condyle_local=L0.condyle_local, condyle_radius=L0.condyle_radius,
+        plateau_point=L0.plateau_point, eminence_point=L0.eminence_point, eminence_normal=L0.eminence_normal,
+        foot_points=L0.foot_points, foot_point_radius=L0.foot_point_radius,
         frontend_radius=np.array([getattr(fe, f"{part}_radius") for part in FRONTEND_PARTS]),
+        body=body, limbs=limbs,
+        contact_body=np.concatenate(c_body), contact_a=np.concatenate(c_a), contact_b=np.concatenate(c_b),
+        contact_radius=np.concatenate(c_r),
+        passive_dof=pv[:, 0].astype(int), passive_stiffness=pv[:, 1], passive_damping=pv[:, 2],
+        bonnet_body=np.array([b[0] for b in bn], dtype=int), bonnet_local=np.array([b[1] for b in bn]).reshape(-1, 3),
+        bonnet_radius=np.array([b[2] for b in bn]),
     )

@@ -33,9 +33,10 @@ def simulate_c(sc: Scenario, p: Params, nstep: int | None = None):
     """
     lm = sc.model()
     mj = copy.copy(lm.mj)
-    mj.body_mass[lm.buttock_body] = float(p.butt_mass)
-    ib = 0.4 * float(p.butt_mass) * BUTTOCK_RADIUS**2
-    mj.body_inertia[lm.buttock_body] = [ib, ib, ib]
+    if lm.buttock_body >= 0:
+        mj.body_mass[lm.buttock_body] = float(p.butt_mass)
+        ib = 0.4 * float(p.butt_mass) * BUTTOCK_RADIUS**2
+        mj.body_inertia[lm.buttock_body] = [ib, ib, ib]
     d = mujoco.MjData(mj)
     mujoco.mj_setConst(mj, d)
 

@@ -62,8 +62,8 @@ class ForceState(NamedTuple):
 
     veh_x: Any          # bumper face position (m)
     veh_v: Any          # vehicle velocity (m/s)
-    fe_pen_max: Any     # (3, 9) max penetration per front-end part and leg segment
-    lig_peak_strain: Any  # (nlig,)
+    fe_pen_max: Any     # (3, nc) max penetration per front-end part and contact segment
+    lig_peak_strain: Any  # (nlimb, nlig)
 
 
 def _points(lm: LegModel, k: Kin, body, local):
@@ -95,77 +95,127 @@ def _frontend_geometry(lm: LegModel, p: Params, veh_x):
 
 
 def frontend_penetration(lm: LegModel, k: Kin, p: Params, veh_x):
-    """Penetration (3, 9) of each front-end part into each leg segment, with contact data."""
-    a, va = _points(lm, k, lm.segment_body, lm.segment_a)
-    b, _ = _points(lm, k, lm.segment_body, lm.segment_b)
+    """Penetration (3, nc) of each front-end part into each contact segment, with contact data."""
+    a, va = _points(lm, k, lm.contact_body, lm.contact_a)
+    b, _ = _points(lm, k, lm.contact_body, lm.contact_b)
     centre, fe_r, curves, scale = _frontend_geometry(lm, p, veh_x)
     t, q, sep = jax.vmap(lambda c: jax.vmap(F.closest_point_xz, in_axes=(0, 0, None))(a, b, c))(centre)
     dist = F.safe_norm(sep)
-    pen = jnp.asarray(lm.segment_radius)[None, :] + fe_r[:, None] - dist
+    pen = jnp.asarray(lm.contact_radius)[None, :] + fe_r[:, None] - dist
     return pen, q, sep, dist, curves, scale
 
 
-def _condyle_pairs(lm: LegModel):
-    """The 4 condyle contact pairs: plane points and normals (tibia_1 frame) and condyle index.
+def _condyle_pairs(lm):
+    """The 4 condyle contact pairs of a leg: plane points and normals (tibia_1 frame) and condyle index.
 
     Order: medial-plateau, lateral-plateau, medial-eminence, lateral-eminence
-    (``metrics.condyle_forces`` sums them per condyle).
+    (``metrics.condyle_forces`` sums them per condyle).  ``lm`` is a ``LegModel`` or a ``Limb``.
     """
     plane_local = np.stack([lm.plateau_point, lm.plateau_point, lm.eminence_point[0], lm.eminence_point[1]])
     normal_local = np.stack([[0, 0, 1.0], [0, 0, 1.0], lm.eminence_normal[0], lm.eminence_normal[1]])
     return plane_local, normal_local, np.array([0, 1, 0, 1])
 
 
-def custom_forces(lm: LegModel, sc: Scenario, p: Params, k: Kin, fs: ForceState):
-    """All custom forces at one instant.
+def _ground_contact(lm: LegModel, k: Kin, p: Params, body, local, radius):
+    """Penalty contact and regularised friction of spheres on the ground z = 0: (points, forces)."""
+    fp, fv = _points(lm, k, body, local)
+    gpen = radius - fp[:, 2]
+    gn = F.penalty_contact(gpen, -fv[:, 2], float(C.GROUND_STIFFNESS), float(C.GROUND_DAMPING))
+    vt_g = fv * jnp.array([1.0, 1.0, 0.0])
+    ft_g = F.regularized_friction(vt_g, gn, p.ground_friction, float(C.FRICTION_VEL_EPS))
+    return fp - jnp.array([0.0, 0.0, 1.0]) * radius, ft_g + gn[:, None] * jnp.array([0.0, 0.0, 1.0])
 
-    Returns:
-      (qfrc_applied (nv,), xfrc_applied (nbody, 6), aux dict of channels and quantities).
+
+def limb_forces(lm: LegModel, limb, p: Params, k: Kin, peak_prev, dtype):
+    """Ligament, condyle, bending-hinge and passive knee/ankle forces of one leg.
+
+    Returns (bodies, points, forces) for the Cartesian forces, (dofs, generalised forces) and an aux dict.
     """
-    nbody, nv = lm.mj.nbody, lm.mj.nv
-    dtype = jnp.asarray(k.qpos).dtype  # float32 unless x64 is enabled, also for MuJoCo C inputs
-    qfrc = jnp.zeros(nv, dtype)
     bodies, pts, frc = [], [], []
-
+    nlig = len(limb.lig_tendon)
     # --- ligaments
     lg = lm.ligaments
-    pf, vf = _points(lm, k, np.full(lm.nlig, lm.lig_femur_body), lm.lig_femur_local)
-    pt, vt = _points(lm, k, np.full(lm.nlig, lm.lig_tibia_body), lm.lig_tibia_local)
+    pf, vf = _points(lm, k, np.full(nlig, limb.lig_femur_body), limb.lig_femur_local)
+    pt, vt = _points(lm, k, np.full(nlig, limb.lig_tibia_body), limb.lig_tibia_local)
     dvec = pt - pf
     length = F.safe_norm(dvec)
     u = dvec / jnp.maximum(length, 1e-9)[:, None]
     lvel = jnp.sum((vt - vf) * u, -1)
     rest = jnp.asarray(lg.rest_length, dtype)
     strain_now = length / rest - 1.0
-    peak = jnp.maximum(fs.lig_peak_strain, strain_now)
+    peak = jnp.maximum(peak_prev, strain_now)
     damage = F.rupture_damage(peak, p.lig_rupture_strain, p.damage_width)
     tension, strain = F.ligament_force(length, lvel, rest, jnp.asarray(lg.stiffness, dtype) * p.lig_stiffness_scale,
                                        p.lig_damping, p.lig_toe_strain, damage)
-    bodies += [np.full(lm.nlig, lm.lig_femur_body), np.full(lm.nlig, lm.lig_tibia_body)]
+    bodies += [np.full(nlig, limb.lig_femur_body), np.full(nlig, limb.lig_tibia_body)]
     pts += [pf, pt]
     frc += [tension[:, None] * u, -tension[:, None] * u]
 
     # --- condyles on the tibial plateau and the eminence planes
-    cf, _ = _points(lm, k, np.full(2, lm.lig_femur_body), lm.condyle_local)
-    Rt = k.xmat[lm.lig_tibia_body]
-    plane_local, normal_local, which = _condyle_pairs(lm)
-    ppt = k.xpos[lm.lig_tibia_body] + plane_local @ Rt.T
+    cf, _ = _points(lm, k, np.full(2, limb.lig_femur_body), limb.condyle_local)
+    Rt = k.xmat[limb.lig_tibia_body]
+    plane_local, normal_local, which = _condyle_pairs(limb)
+    ppt = k.xpos[limb.lig_tibia_body] + plane_local @ Rt.T
     nrm = normal_local @ Rt.T
     centre = cf[which]
-    pen = lm.condyle_radius - jnp.sum((centre - ppt) * nrm, -1)
-    cpt = centre - lm.condyle_radius * nrm
-    _, vc_f = _points(lm, k, np.full(4, lm.lig_femur_body), _to_local(k, lm.lig_femur_body, cpt))
-    _, vc_t = _points(lm, k, np.full(4, lm.lig_tibia_body), _to_local(k, lm.lig_tibia_body, cpt))
+    pen = limb.condyle_radius - jnp.sum((centre - ppt) * nrm, -1)
+    cpt = centre - limb.condyle_radius * nrm
+    _, vc_f = _points(lm, k, np.full(4, limb.lig_femur_body), _to_local(k, limb.lig_femur_body, cpt))
+    _, vc_t = _points(lm, k, np.full(4, limb.lig_tibia_body), _to_local(k, limb.lig_tibia_body, cpt))
     pen_rate = -jnp.sum((vc_f - vc_t) * nrm, -1)
     fn = F.penalty_contact(pen, pen_rate, p.condyle_stiffness, p.condyle_damping)
-    bodies += [np.full(4, lm.lig_femur_body), np.full(4, lm.lig_tibia_body)]
+    bodies += [np.full(4, limb.lig_femur_body), np.full(4, limb.lig_tibia_body)]
     pts += [cpt, cpt]
     frc += [fn[:, None] * nrm, -fn[:, None] * nrm]
-    condyle_force = M.condyle_forces(fn)
 
-    # --- front-end parts against the leg segments
+    # --- bone bending hinges (seed 000's fracturable joint, alpha = 1 until issue 3)
+    dofs, gen = [], []
+    ang, rate = k.qpos[_qadr(lm, limb.bend_dof)], k.qvel[limb.bend_dof]
+    moment = F.bending_moment(ang, rate, jnp.asarray(limb.bend_stiffness) * p.bone_stiffness_scale,
+                              jnp.asarray(limb.bend_damping) * jnp.sqrt(p.bone_stiffness_scale))
+    dofs.append(limb.bend_dof)
+    gen.append(-moment)
+    # --- passive knee and ankle
+    kq = _qadr(lm, limb.knee_dof)
+    dofs.append(limb.knee_dof)
+    gen.append(knee_soft_tissue(k.qpos[kq], k.qvel[limb.knee_dof]))
+    if len(limb.ankle_dof):
+        aq = _qadr(lm, limb.ankle_dof)
+        dofs.append(limb.ankle_dof)
+        gen.append(-float(C.ANKLE_STIFFNESS) * k.qpos[aq] - float(C.ANKLE_DAMPING) * k.qvel[limb.ankle_dof])
+    aux = dict(lig_length=length, lig_strain=strain, lig_peak_strain=peak, lig_damage=damage, lig_force=tension,
+               condyle_force=M.condyle_forces(fn), condyle_pen=jnp.max(pen), section_moment=moment,
+               **dict(zip(("knee_shear", "knee_bending"), M.knee_shear_and_bending(k.qpos[kq]))))
+    return (bodies, pts, frc), (dofs, gen), aux
+
+
+def custom_forces(lm: LegModel, sc: Scenario, p: Params, k: Kin, fs: ForceState):
+    """All custom forces at one instant.
+
+    Returns:
+      (qfrc_applied (nv,), xfrc_applied (nbody, 6), aux dict of channels and quantities; the leg
+      channels are those of the struck leg, ``limbs[0]``).
+    """
+    nbody, nv = lm.mj.nbody, lm.mj.nv
+    dtype = jnp.asarray(k.qpos).dtype  # float32 unless x64 is enabled, also for MuJoCo C inputs
+    qfrc = jnp.zeros(nv, dtype)
+    bodies, pts, frc = [], [], []
+
+    # --- each leg: ligaments, condyles, bending hinges, passive knee and ankle
+    limb_aux = []
+    for i, limb in enumerate(lm.limbs):
+        (b, pp, ff), (dofs, gen), la = limb_forces(lm, limb, p, k, fs.lig_peak_strain[i], dtype)
+        bodies += b
+        pts += pp
+        frc += ff
+        for dd, gg in zip(dofs, gen):
+            qfrc = qfrc.at[dd].add(gg)
+        limb_aux.append(la)
+
+    # --- front-end parts against every contact segment
     pen_fe, q, sep, dist, curves, scale = frontend_penetration(lm, k, p, fs.veh_x)
-    seg_body = np.broadcast_to(lm.segment_body, (3, 9))
+    nc = len(lm.contact_body)
+    seg_body = np.broadcast_to(lm.contact_body, (3, nc))
     _, vq = _points(lm, k, seg_body, _to_local(k, seg_body, q))
     n2 = sep / jnp.maximum(dist, 1e-9)[..., None]
     n3 = jnp.stack([n2[..., 0], jnp.zeros_like(n2[..., 0]), n2[..., 1]], -1)
@@ -185,40 +235,53 @@ def custom_forces(lm: LegModel, sc: Scenario, p: Params, k: Kin, fs: ForceState)
     part_force = F.safe_norm(part_force_vec)
     veh_force_x = -jnp.sum(f_leg[..., 0])
 
-    # --- foot on the ground
-    if sc.setup == "standing":
-        fp, fv = _points(lm, k, np.full(4, lm.foot_body), lm.foot_points)
-        gpen = lm.foot_point_radius - fp[:, 2]
-        gn = F.penalty_contact(gpen, -fv[:, 2], float(C.GROUND_STIFFNESS), float(C.GROUND_DAMPING))
-        vt_g = fv * jnp.array([1.0, 1.0, 0.0])
-        ft_g = F.regularized_friction(vt_g, gn, p.ground_friction, float(C.FRICTION_VEL_EPS))
-        fg = ft_g + gn[:, None] * jnp.array([0.0, 0.0, 1.0])
-        bodies.append(np.full(4, lm.foot_body))
-        pts.append(fp - jnp.array([0.0, 0.0, lm.foot_point_radius]))
-        frc.append(fg)
+    # --- feet on the ground
+    if sc.setup in ("standing", "full_body"):
+        for limb in lm.limbs:
+            gp, gf = _ground_contact(lm, k, p, np.full(4, limb.foot_body), limb.foot_points, limb.foot_point_radius)
+            bodies.append(np.full(4, limb.foot_body))
+            pts.append(gp)
+            frc.append(gf)
 
-    # --- bone bending hinges (seed 000's fracturable joint, alpha = 1 until issue 3)
-    ang, rate = k.qpos[_qadr(lm, lm.bend_dof)], k.qvel[lm.bend_dof]
-    moment = F.bending_moment(ang, rate, jnp.asarray(lm.bend_stiffness) * p.bone_stiffness_scale,
-                              jnp.asarray(lm.bend_damping) * jnp.sqrt(p.bone_stiffness_scale))
-    qfrc = qfrc.at[lm.bend_dof].add(-moment)
-
-    # --- passive knee and ankle
-    kq = _knee_qadr(lm)
-    qfrc = qfrc.at[lm.knee_dof].add(knee_soft_tissue(k.qpos[kq], k.qvel[lm.knee_dof]))
-    if len(lm.ankle_dof):
-        aq = _qadr(lm, lm.ankle_dof)
-        qfrc = qfrc.at[lm.ankle_dof].add(-float(C.ANKLE_STIFFNESS) * k.qpos[aq]
-                                         - float(C.ANKLE_DAMPING) * k.qvel[lm.ankle_dof])
+    # --- full body: passive hips, lumbar spine and neck; pelvis, torso and head on the bonnet top
+    if len(lm.passive_dof):
+        pq = _qadr(lm, lm.passive_dof)
+        qfrc = qfrc.at[lm.passive_dof].add(-jnp.asarray(lm.passive_stiffness) * k.qpos[pq]
+                                           - jnp.asarray(lm.passive_damping) * k.qvel[lm.passive_dof])
+    if len(lm.bonnet_body):
+        bp, bf = bonnet_contact(lm, k, p, fs)
+        bodies.append(lm.bonnet_body)
+        pts.append(bp)
+        frc.append(bf)
+        veh_force_x = veh_force_x - jnp.sum(bf[:, 0])
 
     xfrc = _accumulate(nbody, k, np.concatenate(bodies), jnp.concatenate(pts), jnp.concatenate(frc))
-    aux = dict(
-        lig_length=length, lig_strain=strain, lig_peak_strain=peak, lig_damage=damage, lig_force=tension,
-        condyle_force=condyle_force, condyle_pen=jnp.max(pen), part_force=part_force,
-        fe_pen=pen_fe, fe_pen_max=pen_max, veh_force_x=veh_force_x, section_moment=moment,
-        **dict(zip(("knee_shear", "knee_bending"), M.knee_shear_and_bending(k.qpos[kq]))),
-    )
+    la = limb_aux[0]
+    aux = dict(la, part_force=part_force, fe_pen=pen_fe, fe_pen_max=pen_max, veh_force_x=veh_force_x,
+               lig_peak_strain=jnp.stack([a["lig_peak_strain"] for a in limb_aux]),
+               struck_lig_peak_strain=la["lig_peak_strain"])
     return qfrc, xfrc, aux
+
+
+def bonnet_contact(lm: LegModel, k: Kin, p: Params, fs: ForceState):
+    """The bonnet top: a horizontal surface at the top of the BLE, behind its leading edge.
+
+    A sphere of the pelvis, torso or head that is behind the BLE axis and less than
+    ``BONNET_DEPTH`` below the surface is pushed up by a linear penalty with damping, with
+    car-front friction (constants: ASSUMPTION values).  Returns (contact points, forces).
+    """
+    bp, bv = _points(lm, k, lm.bonnet_body, lm.bonnet_local)
+    r_ble = jnp.asarray(lm.frontend_radius)[1]
+    x_edge = fs.veh_x - p.ble_setback - r_ble
+    z_top = p.ble_height + r_ble
+    pen = z_top + jnp.asarray(lm.bonnet_radius) - bp[:, 2]
+    on = (bp[:, 0] < x_edge) & (pen < float(C.BONNET_DEPTH))
+    vrel = bv - jnp.stack([fs.veh_v, 0.0 * fs.veh_v, 0.0 * fs.veh_v])
+    fn = F.penalty_contact(jnp.where(on, pen, -1.0), -vrel[:, 2], float(C.BONNET_STIFFNESS),
+                           float(C.BONNET_DAMPING))
+    ft = F.regularized_friction(vrel * jnp.array([1.0, 1.0, 0.0]), fn, p.car_friction, float(C.FRICTION_VEL_EPS))
+    cp = bp - jnp.array([0.0, 0.0, 1.0]) * jnp.asarray(lm.bonnet_radius)[:, None]
+    return cp, ft + fn[:, None] * jnp.array([0.0, 0.0, 1.0])
 
 
 def _to_local(k: Kin, body, p):
@@ -234,6 +297,8 @@ def _to_local(k: Kin, body, p):
 def variant_model(lm: LegModel, m: mjx.Model, p: Params) -> mjx.Model:
     """The MJX model with the buttock mass of ``p`` (0 kg is fine at run time)."""
     b = lm.buttock_body
+    if b < 0:  # the full body has no buttock mass
+        return m
     mass = m.body_mass.at[b].set(p.butt_mass)
     ib = 0.4 * p.butt_mass * BUTTOCK_RADIUS**2
     inertia = m.body_inertia.at[b].set(jnp.stack([ib, ib, ib]))
@@ -373,7 +438,10 @@ def _impact_point(lm: LegModel, p: Params):
 def initial_carry(lm: LegModel, sc: Scenario, m: mjx.Model, p: Params) -> Carry:
     """State at t = 0: knee settled, leg (isolated) or vehicle (standing) at ``p.speed``."""
     d = mjx.make_data(m)
-    d = d.replace(qpos=d.qpos.at[_knee_qadr(lm)].set(settle_knee(lm, p).astype(d.qpos.dtype)))
+    q_knee = settle_knee(lm, p).astype(d.qpos.dtype)
+    # every leg has the same knee equilibrium (the right leg's joint axes are mirrored, model._limb_xml)
+    for limb in lm.limbs:
+        d = d.replace(qpos=d.qpos.at[_qadr(lm, limb.knee_dof)].set(q_knee))
     dtype = d.qpos.dtype
     if sc.setup == "isolated":
         d = d.replace(qvel=d.qvel.at[0].set(-p.speed))
@@ -385,11 +453,14 @@ def initial_carry(lm: LegModel, sc: Scenario, m: mjx.Model, p: Params) -> Carry:
     k = kin_from_mjx(d)
     pen0, *_ = frontend_penetration(lm, k, p, jnp.asarray(0.0, dtype))
     veh_x0 = -(jnp.max(pen0) + float(C.INITIAL_GAP))
-    pf, _ = _points(lm, k, np.full(lm.nlig, lm.lig_femur_body), lm.lig_femur_local)
-    pt, _ = _points(lm, k, np.full(lm.nlig, lm.lig_tibia_body), lm.lig_tibia_local)
-    l_init = F.safe_norm(pt - pf)
-    strain0 = l_init / jnp.asarray(lm.ligaments.rest_length, dtype) - 1.0
-    fs = ForceState(jnp.asarray(veh_x0, dtype), veh_v, jnp.zeros((3, 9), dtype), strain0)
+    l_init_all = []
+    for limb in lm.limbs:
+        pf, _ = _points(lm, k, np.full(lm.nlig, limb.lig_femur_body), limb.lig_femur_local)
+        pt, _ = _points(lm, k, np.full(lm.nlig, limb.lig_tibia_body), limb.lig_tibia_local)
+        l_init_all.append(F.safe_norm(pt - pf))
+    strain_all = jnp.stack(l_init_all) / jnp.asarray(lm.ligaments.rest_length, dtype) - 1.0
+    l_init, strain0 = l_init_all[0], strain_all[0]
+    fs = ForceState(jnp.asarray(veh_x0, dtype), veh_v, jnp.zeros((3, len(lm.contact_body)), dtype), strain_all)
     z = functools.partial(jnp.zeros, dtype=dtype)
     peaks = dict(part_force=z(3), section_moment=z(7), lig_elongation=z(lm.nlig), lig_strain=strain0,
                  condyle_force=z(2), tibia_accel=z(()), knee_shear=z(()), knee_bending=z(()),
@@ -432,14 +503,14 @@ def make_step(lm: LegModel, sc: Scenario, m: mjx.Model, p: Params):
         _, v_imp = _points(lm, k, body_imp, local_imp)
         acc_x = M.acceleration(v_imp[0], c.prev_v[0], dt)
         elong = aux["lig_length"] - c.lig_l_init
-        damage_prev = F.rupture_damage(c.fs.lig_peak_strain, p.lig_rupture_strain, p.damage_width)
+        damage_prev = F.rupture_damage(c.fs.lig_peak_strain[0], p.lig_rupture_strain, p.damage_width)
         pk = c.peaks
         peaks = dict(
             part_force=M.update_peak(pk["part_force"], aux["part_force"]),
             section_moment=M.update_peak(pk["section_moment"], aux["section_moment"]),
             # gated by the damage *before* this step, so the step at which rupture happens counts
             lig_elongation=M.update_peak_until_rupture(pk["lig_elongation"], elong, damage_prev),
-            lig_strain=aux["lig_peak_strain"],
+            lig_strain=aux["struck_lig_peak_strain"],
             condyle_force=M.update_peak(pk["condyle_force"], aux["condyle_force"]),
             tibia_accel=M.update_peak(pk["tibia_accel"], acc_x),
             knee_shear=M.update_peak(pk["knee_shear"], aux["knee_shear"]),
@@ -453,7 +524,7 @@ def make_step(lm: LegModel, sc: Scenario, m: mjx.Model, p: Params):
             lig_elongation=M.update_soft_peak(c.soft["lig_elongation"], peaks["lig_elongation"], T["elongation"]),
             part_force=M.update_soft_peak(c.soft["part_force"], aux["part_force"], T["force"]),
         )
-        t_rup = M.update_rupture_time(c.t_rupture, aux["lig_peak_strain"], p.lig_rupture_strain, t)
+        t_rup = M.update_rupture_time(c.t_rupture, aux["struck_lig_peak_strain"], p.lig_rupture_strain, t)
         ch = dict(part_force=aux["part_force"], section_moment=aux["section_moment"],
                   lig_strain=aux["lig_strain"], lig_elongation=elong, lig_force=aux["lig_force"],
                   lig_damage=aux["lig_damage"], condyle_force=aux["condyle_force"],

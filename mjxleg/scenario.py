@@ -12,7 +12,7 @@ from . import constants as C
 from . import model as model_lib
 from .errors import ParamError
 
-SETUPS = ("isolated", "standing")
+SETUPS = ("isolated", "standing", "full_body")
 CHANNELS = {
     "part_force": "contact force magnitude per front-end part (bumper, ble, lbs) [N]",
     "section_moment": "bending moment at the 7 bone sections [N m]",
@@ -37,7 +37,9 @@ class Scenario:
     Attributes:
       anthropometry: ``"us50m"`` or ``"cn50m"`` (``constants.ANTHROPOMETRIES``).
       setup: ``"isolated"`` (seed 004: limb + buttock launched at the fixed front-end, no ground)
-        or ``"standing"`` (vehicle moving, limb standing on the ground with friction and gravity).
+        or ``"standing"`` (vehicle moving, limb standing on the ground with friction and gravity), or
+        ``"full_body"`` (issue 5: the pedestrian, struck leg straight on the ground, the other leg
+        forward, upper body; ``butt_mass`` is unused).
       frontend: front-end preset giving the default heights and curves (``constants.FRONTENDS``).
       ligament_set: ``"wittek2000"`` (seed 002) or ``"lenhart2015"``.
       ankle_locked: weld the foot to the tibia.
@@ -93,7 +95,7 @@ class Scenario:
 
     def model(self) -> model_lib.LegModel:
         return model_lib.build(self.anthropometry, self.ligament_set, self.ankle_locked, self.frontend,
-                               float(self.timestep))
+                               float(self.timestep), "full" if self.setup == "full_body" else "limb")
 
     @property
     def hip_height(self) -> float:
