@@ -1,8 +1,21 @@
-"""The transcription of seed 004 Tables A1/A2 in assets/ (checked against the seed text)."""
+"""The transcriptions of seed 004 in assets/ (Tables A1/A2 and Fig. 14), checked against the seed text."""
 
+import re
+from pathlib import Path
+
+import numpy as np
 import pytest
 
-from mjxleg import published
+from mjxleg import constants, published
+
+SEED_DIR = Path(__file__).resolve().parents[1].parent / "shared" / "seeds"  # ../shared/seeds of the checkout
+
+
+def _seed004_text():
+    files = sorted(SEED_DIR.glob("004_*.txt"))
+    if not files:
+        pytest.skip(f"seed 004 text not found in {SEED_DIR} (clean clone without shared/)")
+    return " ".join(files[0].read_text(encoding="utf-8").split())  # one line, single spaces
 
 
 def test_seed004_tables_transcription():
@@ -25,3 +38,59 @@ def test_seed004_tables_transcription():
     assert a2.loc["isolated0", "pcl_elongation_mm"] == pytest.approx(0.99)
     assert a2.loc["isolated6", "femur_mid_moment_Nm"] == pytest.approx(228.99)
     assert set(published.SEED004_METRICS) <= set(t.columns)
+
+
+def test_seed004_optimal_mass_transcription():
+    o = published.seed004_optimal_mass()
+    assert list(o.columns) == ["shape", "bleh_mm", "optimal_mass_kg"]
+    assert list(o["shape"]) == ["shape0", "shape1", "shape2", "shape3"]
+    # seed 004 Sec. 4.2 / Fig. 14: BLEH 609, 664, 754, 869 mm; optimal mass 0.5, 1, 3, 6 kg
+    assert list(o["bleh_mm"]) == [609, 664, 754, 869]
+    assert list(o["optimal_mass_kg"]) == [0.5, 1.0, 3.0, 6.0]
+    # the BLE heights of our front-ends are the seed's (constants.FRONTENDS, m -> mm)
+    for shape, bleh in zip(o["shape"], o["bleh_mm"]):
+        assert constants.FRONTENDS[shape].ble_height * 1000.0 == pytest.approx(bleh, abs=1e-9)
+    # Fig. 14's "positive correlation trend"
+    assert np.all(np.diff(o["optimal_mass_kg"]) > 0)
+
+
+_A_ROWS = {"Femur-up moment [Nm]": "femur_up_moment_Nm", "Femur-mid moment [Nm]": "femur_mid_moment_Nm",
+           "Femur-low moment [Nm]": "femur_low_moment_Nm", "MCL elongation [mm]": "mcl_elongation_mm",
+           "ACL elongation [mm]": "acl_elongation_mm", "PCL elongation [mm]": "pcl_elongation_mm",
+           "Tibia-up moment [Nm]": "tibia_up_moment_Nm", "Tibia-midup moment [Nm]": "tibia_midup_moment_Nm",
+           "Tibia-midlow moment [Nm]": "tibia_midlow_moment_Nm", "Tibia-low moment [Nm]": "tibia_low_moment_Nm"}
+
+
+def test_seed004_tables_match_seed_text_every_cell():
+    """All 180 cells of assets/seed004_tables_A1_A2.csv against the Appendix of the seed text."""
+    text = _seed004_text()
+    appendix = text[text.index("Table A1. Peak values"):]
+    blocks = dict(zip(("shape1", "shape2"), appendix.split("Table A2. Peak values")))
+    t = published.seed004_tables()
+    n = 0
+    for shape, block in blocks.items():
+        sub = t[t["shape"] == shape]
+        full = sub[sub["model"] == "full"]
+        iso = sub[sub["model"] == "isolated"].set_index("butt_mass_kg")
+        for label, col in _A_ROWS.items():
+            m = re.search(re.escape(label) + r"((?: \d+\.\d+){9})", block)
+            assert m is not None, (shape, label)
+            seed = [float(v) for v in m.group(1).split()]  # Full, m = 0 .. 7 kg
+            ours = [float(full[col].item())] + [float(iso.loc[float(k), col]) for k in range(8)]
+            assert ours == seed, (shape, col)
+            n += len(seed)
+    assert n == 180
+
+
+def test_seed004_optimal_mass_matches_seed_text():
+    text = _seed004_text()
+    # BLE heights as the text gives them (Sec. 4.2)
+    assert "Shape 0 (609 mm)" in text and "Shape 1 (664 mm)" in text
+    assert "Shape 3 (BLEH = 869 mm)" in text and "Shape 2 (BLEH = 754 mm)" in text
+    # optimal masses stated in the text (Shape 1's 1 kg is inferred from Sec. 4.1, see the CSV header)
+    assert re.search(r"optimal but- ?tock mass for Shape 0 and Shape 3 is 0\.5 kg and 6 kg", text)
+    assert "optimal buttock mass of 3 kg for the Shape 2" in text
+    assert "When m = 1 kg, the predicted femur bending moments" in text
+    o = published.seed004_optimal_mass().set_index("shape")
+    assert o.loc["shape0", "optimal_mass_kg"] == 0.5 and o.loc["shape3", "optimal_mass_kg"] == 6.0
+    assert o.loc["shape2", "optimal_mass_kg"] == 3.0 and o.loc["shape1", "optimal_mass_kg"] == 1.0
