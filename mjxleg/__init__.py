@@ -40,11 +40,12 @@ _enable_compilation_cache()
 
 from . import constants  # noqa: E402
 from .api import SimResult, simulate, sweep  # noqa: E402
+from .calibrate import CalibrationResult, calibrate  # noqa: E402
 from .errors import ParamError  # noqa: E402
 from .params import Params, default_params, make_params  # noqa: E402
 from .results import load  # noqa: E402
 from .scenario import Scenario  # noqa: E402
 
-__all__ = ["Params", "ParamError", "Scenario", "SimResult", "constants", "default_params", "load",
-           "make_params", "simulate", "sweep"]
+__all__ = ["CalibrationResult", "Params", "ParamError", "Scenario", "SimResult", "constants", "default_params", "load",
+           "calibrate", "make_params", "simulate", "sweep"]
 __version__ = "0.1.0"
