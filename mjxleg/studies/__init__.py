@@ -11,10 +11,11 @@ from pathlib import Path
 from typing import Callable
 
 from ..errors import ParamError
-from . import quickstart
+from . import buttock_mass, quickstart
 
 STUDIES: dict[str, tuple[Callable, str]] = {
     "quickstart": (quickstart.run, quickstart.DESCRIPTION),
+    "buttock_mass": (buttock_mass.run, buttock_mass.DESCRIPTION),
 }
 
 

@@ -1,0 +1,51 @@
+"""The buttock-mass study's plan (issue 5): shapes as Params rows of one compiled scenario.
+
+The study itself runs for tens of minutes (``mjxleg run buttock_mass``); its numbers are in the
+README. These tests check its plan without simulating: every shape's front-end heights come from
+``constants.FRONTENDS`` (seed 004 BLE heights), rows map back to their shape, and the three
+scenarios share one structure across shapes.
+"""
+
+import numpy as np
+import pytest
+
+from mjxleg import constants as C
+from mjxleg import params as P
+from mjxleg.studies import STUDIES
+from mjxleg.studies import buttock_mass as bm
+
+
+def test_registered():
+    assert "buttock_mass" in STUDIES
+
+
+def test_grid_rows_carry_each_shapes_front_end():
+    g = bm._grid(bm.SHAPES, bm.MASSES)
+    assert len(g) == 4 * 8
+    assert sorted(set(g["butt_mass"])) == list(np.arange(8.0))   # seed 004: 0-7 kg at 1 kg
+    for s in bm.SHAPES:
+        rows = g[np.isclose(g["ble_height"], C.FRONTENDS[s].ble_height)]
+        assert len(rows) == 8
+        assert np.allclose(rows["bumper_height"], C.FRONTENDS[s].bumper_height)
+        # the shape's default Params and the grid agree on every front-end field
+        base = P.default_params(s)
+        for f in bm.SHAPE_FIELDS:
+            assert float(getattr(base, f)) == pytest.approx(rows[f].iloc[0])
+    # seed 004 Sec. 4.2: BLE heights 609, 664, 754, 869 mm
+    assert sorted(round(C.FRONTENDS[s].ble_height * 1e3) for s in bm.SHAPES) == [609, 664, 754, 869]
+
+
+def test_rows_map_back_to_their_shape():
+    import pandas as pd
+    df = pd.DataFrame({"ble_height_mm": [C.FRONTENDS[s].ble_height * 1e3 for s in bm.SHAPES]})
+    assert bm._shape_of(df, bm.SHAPES) == list(bm.SHAPES)
+
+
+def test_one_structure_for_all_shapes():
+    sc = bm.scenarios(quick=False)
+    assert sc["full"].setup == "full_body" and sc["isolated"].setup == "isolated"
+    assert sc["full"].anthropometry == sc["isolated"].anthropometry == "cn50m"   # seed 004
+    assert sc["full"].duration == sc["isolated"].duration == pytest.approx(0.05)
+    # the contact radii, the only front-end geometry the model compiles in, are the same for every shape
+    radii = {(f.bumper_radius, f.ble_radius, f.lbs_radius) for f in C.FRONTENDS.values()}
+    assert len(radii) == 1
