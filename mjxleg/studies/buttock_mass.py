@@ -117,7 +117,7 @@ def run(out_dir: Path, *, quick: bool = False, chunk_size: int = 16, steps: int 
     t0 = time.perf_counter()
     iso = api.sweep(sc["isolated"], _grid(shapes, masses), chunk_size=min(chunk_size, len(shapes) * len(masses)),
                     out_dir=out_dir / "isolated", progress=False)
-    grid_wall = time.perf_counter() - t0
+    grid_wall = _grid_wall(out_dir / "isolated", time.perf_counter() - t0)
     iso.insert(0, "shape", _shape_of(iso, shapes))
 
     # 3. Eq. (1) errors against the full body, per shape
@@ -181,6 +181,17 @@ def run(out_dir: Path, *, quick: bool = False, chunk_size: int = 16, steps: int 
                    out_dir / "full_body_histories.png")
     _print(summary, opt, cost, joint, pubcal, full)
     return summary[SUMMARY_COLUMNS]
+
+
+def _grid_wall(sweep_dir: Path, elapsed: float) -> float:
+    """Wall time (compile included) of the isolated grid sweep: this run's, or the first run's when
+    the sweep was resumed from disk (a resumed sweep costs nothing and would hide the grid's cost)."""
+    import json
+    f = sweep_dir / "grid_wall_s.json"
+    if f.exists():
+        return float(json.loads(f.read_text())["grid_wall_s"])
+    f.write_text(json.dumps({"grid_wall_s": elapsed}))
+    return elapsed
 
 
 def _cost_row(sc_iso, shape, ref, r, masses, grid_wall_per_shape) -> dict:
