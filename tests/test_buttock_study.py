@@ -49,3 +49,21 @@ def test_one_structure_for_all_shapes():
     # the contact radii, the only front-end geometry the model compiles in, are the same for every shape
     radii = {(f.bumper_radius, f.ble_radius, f.lbs_radius) for f in C.FRONTENDS.values()}
     assert len(radii) == 1
+
+
+def test_seed004_comparison_puts_published_values_beside_ours():
+    """Reference: seed 004 Tables A1/A2 (assets CSV); ours = 2 x published, so every ratio is 2 exactly."""
+    import pandas as pd
+
+    from mjxleg import published
+    tab = published.seed004_tables()
+    full = tab[tab["model"] == "full"][["shape", *bm.METRICS]].copy()
+    full[bm.METRICS] *= 2.0
+    iso = tab[tab["model"] == "isolated"][["shape", "butt_mass_kg", *bm.METRICS]].copy()
+    iso[bm.METRICS] *= 2.0
+    c = bm.seed004_comparison(full, pd.concat([iso], ignore_index=True))
+    assert len(c) == len(tab) == 18
+    ratios = c[[f"{m}_ratio" for m in bm.METRICS]].to_numpy()
+    assert np.allclose(ratios, 2.0, rtol=1e-12)
+    row = c[(c["shape"] == "shape1") & (c["model"] == "full")].iloc[0]
+    assert row["femur_mid_moment_Nm_seed004"] == pytest.approx(139.51)   # Table A1, full body

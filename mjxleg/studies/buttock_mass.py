@@ -179,6 +179,7 @@ def run(out_dir: Path, *, quick: bool = False, chunk_size: int = 16, steps: int 
     plot_kinematics(out_dir / "full_body_kinematics", sc_kin, kin, out_dir / "full_body_kinematics.png")
     plot_histories(out_dir / "full_body", sc_full, full, out_dir / "isolated", iso,
                    out_dir / "full_body_histories.png")
+    seed004_comparison(full, summary).to_csv(out_dir / "comparison_seed004.csv", index=False)
     _print(summary, opt, cost, joint, pubcal, full)
     return summary[SUMMARY_COLUMNS]
 
@@ -256,6 +257,31 @@ def _published_calibration(sc_iso, steps, quick) -> pd.DataFrame:
                      "seed004_optimal_kg": float(published.seed004_optimal_mass().set_index("shape")
                                                  .loc[shape, "optimal_mass_kg"]),
                      "calib_wall_s": r.wall_s})
+    return pd.DataFrame(rows)
+
+
+def seed004_comparison(full: pd.DataFrame, summary: pd.DataFrame) -> pd.DataFrame:
+    """Ours next to seed 004 Tables A1/A2 (Shapes 1 and 2): full body and isolated limb, per mass.
+
+    One row per (shape, model, mass) the seed tabulates, with ``<metric>`` (ours),
+    ``<metric>_seed004`` and ``<metric>_ratio`` (ours / published).
+    """
+    tab = published.seed004_tables()
+    rows = []
+    for _, ref in tab.iterrows():
+        s = ref["shape"]
+        if ref["model"] == "full":
+            ours = full[full["shape"] == s]
+        else:
+            ours = summary[(summary["shape"] == s) & np.isclose(summary["butt_mass_kg"], ref["butt_mass_kg"])]
+        if ours.empty:
+            continue
+        row = {"shape": s, "model": ref["model"], "butt_mass_kg": ref["butt_mass_kg"]}
+        for m in METRICS:
+            row[m] = float(ours[m].iloc[0])
+            row[f"{m}_seed004"] = float(ref[m])
+            row[f"{m}_ratio"] = row[m] / float(ref[m])
+        rows.append(row)
     return pd.DataFrame(rows)
 
 
