@@ -49,14 +49,7 @@ class SimResult:
 
 
 def _params_from(scenario: Scenario, params: P.Params | Mapping[str, Any] | None, overrides) -> P.Params:
-    if params is None:
-        p = P.default_params(scenario.frontend)
-    elif isinstance(params, P.Params):
-        p = params
-    elif isinstance(params, Mapping):
-        p = P.default_params(scenario.frontend).replace(**dict(params))
-    else:
-        raise ParamError(f"params must be a Params, a mapping or None, got {type(params).__name__}")
+    p = P.from_spec(scenario.frontend, params, "params")
     if overrides:
         p = p.replace(**overrides)
     return P.validate(p, scenario.hip_height)

@@ -226,15 +226,7 @@ def _resolve_bounds(scenario: Scenario, free: tuple, bounds: Mapping | None) -> 
 
 
 def _resolve_params0(scenario: Scenario, params0) -> P.Params:
-    if params0 is None:
-        p = P.default_params(scenario.frontend)
-    elif isinstance(params0, P.Params):
-        p = params0
-    elif isinstance(params0, Mapping):
-        p = P.default_params(scenario.frontend).replace(**dict(params0))
-    else:
-        raise ParamError(f"params0 must be a Params, a mapping of overrides or None, got {type(params0).__name__}")
-    p = jax.tree_util.tree_map(jnp.asarray, p)
+    p = jax.tree_util.tree_map(jnp.asarray, P.from_spec(scenario.frontend, params0, "params0"))
     ref = P.default_params(scenario.frontend)
     for name in P.FIELDS:
         if jnp.ndim(getattr(p, name)) != jnp.ndim(getattr(ref, name)):

@@ -125,6 +125,18 @@ def default_params(frontend: str = "shape1") -> Params:
     )
 
 
+def from_spec(frontend: str, spec, name: str = "params") -> Params:
+    """A ``Params`` from ``spec``: a ``Params`` as is, a mapping of overrides of the frontend's
+    defaults, or None for the defaults.  Not validated (callers validate at their own point)."""
+    if spec is None:
+        return default_params(frontend)
+    if isinstance(spec, Params):
+        return spec
+    if isinstance(spec, Mapping):
+        return default_params(frontend).replace(**dict(spec))
+    raise ParamError(f"{name} must be a Params, a mapping of overrides or None, got {type(spec).__name__}")
+
+
 # The bumper and the lower stiffener must strike the limb below the hip; the BLE may sit higher
 # (seed 004 Fig. 15: the buttock meets the Shape 3 BLE).
 HIP_BOUNDED = ("bumper_height", "lbs_height")
