@@ -130,7 +130,8 @@ def metric_keys(scenario: Scenario) -> tuple:
 
 
 def _column_to_key() -> dict:
-    return {col: (key, fac) for key, (col, fac) in results.METRIC_COLUMNS.items()}
+    cols = {**results.METRIC_COLUMNS, **results.OPTIONAL_METRIC_COLUMNS}
+    return {col: (key, fac) for key, (col, fac) in cols.items()}
 
 
 def _resolve_reference(scenario: Scenario, reference, metrics: Sequence[str] | None) -> dict:

@@ -59,6 +59,7 @@ import numpy as np
 import pandas as pd
 
 from . import constants as C
+from . import model as model_lib
 from . import params as P
 from . import scenario as S
 from .errors import ParamError
@@ -73,6 +74,7 @@ SCENARIO_SCHEMA: Mapping[str, tuple] = {
     "frontend": ("choice", tuple(sorted(C.FRONTENDS))),
     "ligament_set": ("choice", LIGAMENT_SETS),
     "ankle_locked": ("bool",),
+    "impact_side": ("choice", tuple(model_lib.IMPACT_SIDES)),  # "medial" only with setup = "kajzer"
     "timestep": ("number", 1e-6, 1e-3, "s", True),
     "duration": ("number", 0.0, 1.0, "s", False),
 }

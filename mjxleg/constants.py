@@ -356,3 +356,42 @@ WALKING_HIP_FLEXION = _c(
 BONNET_STIFFNESS = _c(1.0e5, "N/m", "ASSUMPTION: bonnet top ~100 N/mm against the pelvis, torso and head")
 BONNET_DAMPING = _c(1.0e3, "N s/m", "ASSUMPTION")
 BONNET_DEPTH = _c(0.15, "m", "definition: a point deeper than this under the bonnet top is not on the bonnet")
+
+# --------------------------------------------------------------------------
+# Kajzer shearing and bending rigs (issue 4, seed 002 Fig. 1)
+# --------------------------------------------------------------------------
+KAJZER_IMPACTOR_MASS = _c(6.25, "kg", "seed 002, Lower extremity model: impactor mass m = 6.25 kg")
+KAJZER_SPEEDS = (_c(20.0 / 3.6, "m/s", "seed 002 / Kajzer et al. 1999: 20 km/h"),
+                 _c(40.0 / 3.6, "m/s", "seed 002 / Kajzer et al. 1997: 40 km/h"))
+KAJZER_IMPACTOR_RADIUS = _c(
+    0.05, "m", "ASSUMPTION: radius of the padded cylindrical impactor face (seed 002 draws an ellipsoid, no size)")
+KAJZER_IMPACTOR_CURVE = (
+    (0.0, 0.010, 0.020, 0.035, 0.050),
+    (0.0, 500.0, 1500.0, 4000.0, 10000.0))  # penetration [m], force [N]; 5 points like the front-end curves
+KAJZER_IMPACTOR_CURVE_SOURCE = (
+    "ASSUMPTION: padded impactor against leg flesh, stiffening ~1 kN/cm to ~4 kN/cm over 50 mm. Seed 002 derives its "
+    "curve from Kajzer et al. 1997 Fig. 5 (not in the seed) and recalibrates it; neither curve is given")
+KAJZER_SHEAR_IMPACT_BELOW_KNEE = _c(
+    0.08, "m", "ASSUMPTION: shearing test, impactor axis 80 mm below the knee joint centre (seed 002: 'slightly "
+    "below the knee joint', Kajzer 1997: proximal tibia)")
+KAJZER_BENDING_IMPACT_ABOVE_ANKLE = _c(
+    0.05, "m", "ASSUMPTION: bending test, impactor axis 50 mm above the ankle joint centre (seed 002: 'at the ankle')")
+KAJZER_MARKER_G = _c(0.050, "m", "seed 002 Eq. (1): marker P2 50 mm below the knee centre along the leg axis (g)")
+KAJZER_MARKER_P3_ABOVE_KNEE = _c(
+    0.050, "m", "seed 002, Study limitations: femur and tibia markers 'at around 50 mm from the center of the knee'")
+KAJZER_MARKER_P1_ABOVE_ANKLE = _c(
+    0.10, "m", "ASSUMPTION: marker P1 on the distal tibia shaft 100 mm above the ankle joint (seed 002 Fig. 3 not "
+    "in the text)")
+KAJZER_SUPPORT_DEPTHS = (
+    _c(0.10, "m", "ASSUMPTION: trochanter support screw 100 mm below the hip centre (greater trochanter level)"),
+    _c(0.21, "m", "ASSUMPTION: second femur support screw at mid-thigh, 210 mm below the hip centre"))
+KAJZER_SUPPORT_STIFFNESS = _c(
+    2.0e5, "N/m", "ASSUMPTION (start value): stiffness of each femur support screw; the study kajzer fits it with "
+    "mjxleg.calibrate so that the trochanter support peaks at KAJZER_SUPPORT_FORCE_TARGET (seed 002)")
+KAJZER_SUPPORT_FORCE_TARGET = _c(
+    1000.0, "N", "seed 002, Screws supporting the femur: max trochanter support force ~1000 N in the 40 km/h "
+    "shearing test (Kajzer et al. 1997)")
+KAJZER_PLATE_MASS = _c(2.0, "kg", "ASSUMPTION: plywood plate under the foot in the bending test, free in x")
+KAJZER_STANDARD_LEG_MASS = _c(
+    14.4978, "kg", "seed 002 Eq. (3), Mertz 1984: M_s, the 50th-male leg (thigh + shank + foot of US50M, de Leva "
+    "1996: 10.3368 + 3.1609 + 1.0001 kg)")

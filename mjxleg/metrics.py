@@ -33,6 +33,16 @@ def update_rupture_time(prev, peak_strain, rupture_strain, t):
     return jnp.where((peak_strain >= rupture_strain) & jnp.isinf(prev), t, prev)
 
 
+def update_soft_rupture_time(acc, damage, dt):
+    """Smooth rupture time: the time integral of the intact fraction, ``sum dt (1 - damage)``.
+
+    With the sharp (reporting) rupture mask it equals ``min(t_rupture, duration)`` to within the
+    step; with a wide mask it is a differentiable function of the rupture strain and of every
+    parameter that moves the strain history, so ``mjxleg.calibrate`` can fit a rupture time.
+    """
+    return acc + dt * (1.0 - damage)
+
+
 def update_soft_peak(acc, x, temperature):
     """Streaming log-sum-exp: ``temperature * acc`` after the last step is a smooth upper bound
     of ``max x`` within ``temperature * log(nstep)``, with gradients spread over near-peak steps."""
@@ -51,6 +61,29 @@ def knee_shear_and_bending(knee_qpos):
     the femur frame; the valgus hinge turns about +y, which moves the ankle laterally (-x).
     """
     return knee_qpos[..., 0], knee_qpos[..., 3]
+
+
+def kajzer_shear_and_bending(pos, pos0, g):
+    """Leg shearing displacement D and bending angle beta of seed 002 Eqs. (1) and (2).
+
+    ``D = Y_P2 - Y_P3 - g sin(beta)``, ``beta = atan((Y_P1 - Y_P2) / (Z_P2 - Z_P1))``, where Y is the
+    displacement of a marker in the impact direction (world x here) since t = 0 and Z its current height.
+    P1 (distal) and P2 (``g`` below the knee centre) are on the tibia, P3 on the femur.
+
+    Args:
+      pos: (3, 3) world positions of P1, P2, P3 now (m).   pos0: (3, 3) at t = 0.   g: m.
+    Returns:
+      (D [m], beta [rad]); beta > 0 when the distal tibia has moved further in the impact direction.
+    """
+    y = pos[..., 0] - pos0[..., 0]
+    beta = jnp.arctan2(y[..., 0] - y[..., 1], pos[..., 1, 2] - pos[..., 0, 2])
+    return y[..., 1] - y[..., 2] - g * jnp.sin(beta), beta
+
+
+def mertz_normalised_force(force, leg_mass, standard_leg_mass):
+    """Impact force normalised to the standard subject (seed 002 Eq. 3, after Mertz 1984):
+    ``F_N = F sqrt(M_s / M)``, with M the subject's leg mass and M_s the standard (50th male) leg mass."""
+    return force * jnp.sqrt(standard_leg_mass / leg_mass)
 
 
 def condyle_forces(pair_forces):

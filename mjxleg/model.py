@@ -142,6 +142,15 @@ class LegModel:
     bonnet_body: np.ndarray = None    # (nb,) upper-body contact spheres that can land on the bonnet top
     bonnet_local: np.ndarray = None   # (nb, 3)
     bonnet_radius: np.ndarray = None  # (nb,)
+    frontend_active: np.ndarray = None  # (3,) 1 for the parts that strike (the Kajzer rig: the impactor only)
+    # the Kajzer rig (issue 4, seed 002 Fig. 1; body "kajzer")
+    marker_body: np.ndarray = None    # (3,) bodies of markers P1, P2 (tibia) and P3 (femur)
+    marker_local: np.ndarray = None   # (3, 3)
+    support_body: np.ndarray = None   # (2,) femur pieces carrying the support screws (trochanter first)
+    support_local: np.ndarray = None  # (2, 3)
+    support_x0: np.ndarray = None     # (2,) world x of the screw points at rest
+    plate_body: int = -1              # the foot plate (slides in x), -1 if none
+    plate_dof: int = -1
 
     @property
     def nlig(self) -> int:
@@ -440,12 +449,14 @@ class Limb:
     foot_point_radius: float
 
 
-BODIES = ("limb", "full")
+BODIES = ("limb", "full", "kajzer")
+IMPACT_SIDES = ("lateral", "medial")
 
 
 @functools.lru_cache(maxsize=16)
 def build(anthropometry: str = "us50m", ligament_set: str = "wittek2000", ankle_locked: bool = False,
-          frontend: str = "shape1", timestep: float = float(C.DEFAULT_TIMESTEP), body: str = "limb") -> LegModel:
+          frontend: str = "shape1", timestep: float = float(C.DEFAULT_TIMESTEP), body: str = "limb",
+          impact_side: str = "lateral") -> LegModel:
     """Build the isolated-limb model, or the full-body pedestrian.
 
     Args:
@@ -455,9 +466,15 @@ def build(anthropometry: str = "us50m", ligament_set: str = "wittek2000", ankle_
       frontend: key of ``constants.FRONTENDS``; only sets the drawn geometry (the force laws
         take heights from ``Params``).
       timestep: integrator step (s).
-      body: ``"limb"`` (the struck leg, free, with the buttock mass at the hip) or ``"full"``
+      body: ``"limb"`` (the struck leg, free, with the buttock mass at the hip), ``"full"``
         (pelvis, torso with lumped arms, head, and both legs built from the same limb model; the
-        struck left leg straight, the right leg forward in walking stance).
+        struck left leg straight, the right leg forward in walking stance) or ``"kajzer"`` (the
+        rigs of seed 002 Fig. 1: the leg hangs from a fixed torso by a ball-jointed hip, two
+        support screws act on the femur, the foot stands on a plate that can slide in x, and
+        the front-end is one padded impactor; markers P1-P3 of seed 002 Fig. 3).
+      impact_side: the Kajzer rig only: ``"lateral"`` (the struck left leg, as everywhere) or
+        ``"medial"`` (the mirrored right leg, so the impactor, still moving in +x, strikes its
+        medial side).
 
     Returns:
       A :class:`LegModel`.
@@ -468,23 +485,43 @@ def build(anthropometry: str = "us50m", ligament_set: str = "wittek2000", ankle_
         raise ValueError(f"frontend must be one of {sorted(C.FRONTENDS)}, got {frontend!r}")
     if body not in BODIES:
         raise ValueError(f"body must be one of {BODIES}, got {body!r}")
+    if impact_side not in IMPACT_SIDES or (impact_side != "lateral" and body != "kajzer"):
+        raise ValueError(f"impact_side must be one of {IMPACT_SIDES} (other than 'lateral' only for body 'kajzer'), "
+                         f"got {impact_side!r} for body {body!r}")
     an = C.ANTHROPOMETRIES[anthropometry]
     fe = C.FRONTENDS[frontend]
     lig = anatomy.ligament_geometry(an, ligament_set)
     full = body == "full"
+    rig = body == "kajzer"
 
     hip_sep = float(C.HIP_JOINT_SEPARATION) * an.stature / C.US50M.stature
-    if not full:
+    def hipj(pre, S):  # hip flexion, abduction, rotation; mirrored (-S a) on the right
+        return [_hinge(f"{pre}hip_flex", (1, 0, 0)), _hinge(f"{pre}hip_abd", (0, S, 0)),
+                _hinge(f"{pre}hip_rot", (0, 0, S))]
+
+    if rig:
+        med = impact_side == "medial"
+        # a ball joint, not three hinges: MJX's kinematics is ~3x slower with three hinges on the root body;
+        # its passive stiffness and damping are MuJoCo's own joint spring (computed by MJX)
+        hip_ball = (f'<joint name="hip" type="ball" stiffness="{float(C.HIP_STIFFNESS):.6g}" '
+                    f'damping="{float(C.HIP_DAMPING):.6g}"/>')
+        leg, tendons, ldata = _limb_xml(an, lig, prefix="", mirror=med, ankle_locked=ankle_locked,
+                                        root_pos=(0, 0, an.hip_height), root_joints=[hip_ball])
+        pm = float(C.KAJZER_PLATE_MASS)
+        body_xml = (leg + f'<body name="plate" pos="0 0 0"><joint name="plate_x" type="slide" axis="1 0 0"/>'
+                    f'<inertial pos="0 0 -0.005" mass="{pm:.6g}" diaginertia="{pm * 0.04:.6g} {pm * 0.04:.6g} '
+                    f'{pm * 0.08:.6g}"/><geom name="plate" type="box" pos="0 0 -0.006" size="0.3 0.3 0.005" '
+                    f'contype="0" conaffinity="0" rgba="0.7 0.55 0.35 1"/></body>'
+                    f'<geom name="torso_fixed" type="box" pos="0 0 {an.hip_height + 0.2:.6g}" size="0.17 0.1 0.18" '
+                    f'contype="0" conaffinity="0" rgba="0.5 0.5 0.6 0.4"/>')
+        datas = [("", med, ldata)]
+    elif not full:
         leg, tendons, ldata = _limb_xml(an, lig, prefix="", mirror=False, ankle_locked=ankle_locked,
                                         root_pos=(0, 0, an.hip_height), root_joints=['<freejoint name="root"/>'],
                                         buttock=True)
         body_xml = leg
         datas = [("", False, ldata)]
     else:
-        def hipj(pre, S):  # hip flexion, abduction, rotation; mirrored (-S a) on the right
-            return [_hinge(f"{pre}hip_flex", (1, 0, 0)), _hinge(f"{pre}hip_abd", (0, S, 0)),
-                    _hinge(f"{pre}hip_rot", (0, 0, S))]
-
         left, ten_l, dl = _limb_xml(an, lig, prefix="", mirror=False, ankle_locked=ankle_locked,
                                     root_pos=(-hip_sep / 2, 0, 0), root_joints=hipj("", 1))
         th = float(C.WALKING_HIP_FLEXION)
@@ -500,7 +537,14 @@ def build(anthropometry: str = "us50m", ligament_set: str = "wittek2000", ankle_
 
     # --- vehicle (mocap; its motion is integrated in JAX) and ground
     veh_geoms = ""
-    for part in FRONTEND_PARTS:
+    fe_radius = [getattr(fe, f"{part}_radius") for part in FRONTEND_PARTS]
+    if rig:  # one padded impactor, drawn at the shearing-test height (the force law reads Params)
+        fe_radius[0] = float(C.KAJZER_IMPACTOR_RADIUS)
+        h = an.knee_height - float(C.KAJZER_SHEAR_IMPACT_BELOW_KNEE)
+        veh_geoms += (f'<geom name="impactor" type="capsule" fromto="{-fe_radius[0]:.6g} -0.06 {h:.6g} '
+                      f'{-fe_radius[0]:.6g} 0.06 {h:.6g}" size="{fe_radius[0]:.6g}" contype="0" conaffinity="0" '
+                      f'rgba="0.3 0.3 0.35 1"/>')
+    for part in FRONTEND_PARTS if not rig else ():
         h = getattr(fe, f"{part}_height")
         r = getattr(fe, f"{part}_radius")
         sb = 0.0 if part == "bumper" else getattr(fe, f"{part}_setback")
@@ -560,6 +604,9 @@ def build(anthropometry: str = "us50m", ligament_set: str = "wittek2000", ankle_
         bonnet = [(bid("pelvis"), (-hb + pr, 0, udata["z_pel"]), pr), (bid("pelvis"), (hb - pr, 0, udata["z_pel"]), pr),
                   (bid("torso"), (0, 0, tr), tr), (bid("torso"), (0, 0, udata["torso_len"] - tr), tr),
                   (bid("head"), (0, 0, udata["z_head"]), float(C.HEAD_RADIUS))]
+    rig_fields = {}
+    if rig:
+        rig_fields = _rig_fields(mj, an, L0, ldata)
     veh = bid("vehicle")
     pv = np.array(passive, dtype=float).reshape(-1, 3)
     bn = bonnet or []
@@ -576,11 +623,42 @@ def build(anthropometry: str = "us50m", ligament_set: str = "wittek2000", ankle_
         condyle_local=L0.condyle_local, condyle_radius=L0.condyle_radius,
         plateau_point=L0.plateau_point, eminence_point=L0.eminence_point, eminence_normal=L0.eminence_normal,
         foot_points=L0.foot_points, foot_point_radius=L0.foot_point_radius,
-        frontend_radius=np.array([getattr(fe, f"{part}_radius") for part in FRONTEND_PARTS]),
+        frontend_radius=np.array(fe_radius),
+        frontend_active=np.array([1.0, 0.0, 0.0]) if rig else np.ones(3),
         body=body, limbs=limbs,
         contact_body=np.concatenate(c_body), contact_a=np.concatenate(c_a), contact_b=np.concatenate(c_b),
         contact_radius=np.concatenate(c_r),
         passive_dof=pv[:, 0].astype(int), passive_stiffness=pv[:, 1], passive_damping=pv[:, 2],
         bonnet_body=np.array([b[0] for b in bn], dtype=int), bonnet_local=np.array([b[1] for b in bn]).reshape(-1, 3),
         bonnet_radius=np.array([b[2] for b in bn]),
+        **rig_fields,
     )
+
+
+def _on_chain(bodies, lengths, depth: float):
+    """(body id, local point) of the axis point ``depth`` m distal to the origin of ``bodies[0]``,
+    along a straight chain of pieces of ``lengths`` (each piece's frame at its proximal end, axis -z)."""
+    edges = np.concatenate([[0.0], np.cumsum(lengths)])
+    if not (0.0 <= depth <= edges[-1]):
+        raise ValueError(f"depth {depth:g} m is outside the chain (0 to {edges[-1]:g} m)")
+    i = int(min(np.searchsorted(edges, depth, side="right") - 1, len(lengths) - 1))
+    return int(bodies[i]), np.array([0.0, 0.0, -(depth - edges[i])])
+
+
+def _rig_fields(mj, an, L0: "Limb", data) -> dict:
+    """Markers, support screws and foot plate of the Kajzer rig (seed 002 Figs. 1 and 3)."""
+    lengths = np.array([p[3] for p in data["pieces"]])
+    fem_b, tib_b = L0.segment_body[:4], L0.segment_body[4:]
+    fem_l, tib_l = lengths[:4], lengths[4:]
+    p1 = _on_chain(tib_b, tib_l, an.shank_length - float(C.KAJZER_MARKER_P1_ABOVE_ANKLE))
+    p2 = _on_chain(tib_b, tib_l, float(C.KAJZER_MARKER_G))
+    p3 = _on_chain(fem_b, fem_l, an.thigh_length - float(C.KAJZER_MARKER_P3_ABOVE_KNEE))
+    sup = [_on_chain(fem_b, fem_l, float(d)) for d in C.KAJZER_SUPPORT_DEPTHS]
+    d0 = mujoco.MjData(mj)
+    mujoco.mj_kinematics(mj, d0)
+    x0 = [float((d0.xpos[b] + d0.xmat[b].reshape(3, 3) @ loc)[0]) for b, loc in sup]
+    plate = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_BODY, "plate")
+    pj = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_JOINT, "plate_x")
+    return dict(marker_body=np.array([p1[0], p2[0], p3[0]]), marker_local=np.array([p1[1], p2[1], p3[1]]),
+                support_body=np.array([b for b, _ in sup]), support_local=np.array([loc for _, loc in sup]),
+                support_x0=np.array(x0), plate_body=int(plate), plate_dof=int(mj.jnt_dofadr[pj]))

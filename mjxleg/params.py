@@ -50,6 +50,8 @@ class Params:
     condyle_stiffness: Any
     condyle_damping: Any
     bone_stiffness_scale: Any
+    support_stiffness: Any       # Kajzer rig: each femur support screw (N/m)
+    plate_free: Any              # Kajzer rig: 1 = the foot plate slides freely in x (bending), 0 = fixed ground
 
     def replace(self, **kw) -> "Params":
         unknown = set(kw) - set(FIELDS)
@@ -77,7 +79,7 @@ SCALAR_FIELDS = tuple(f for f in FIELDS if f not in CURVE_FIELDS)
 RANGES: Mapping[str, tuple] = {
     "butt_mass": (0.0, 60.0, "kg", True),
     "speed": (0.0, 30.0, "m/s", False),
-    "vehicle_mass": (100.0, 1e5, "kg", True),
+    "vehicle_mass": (1.0, 1e5, "kg", True),  # 6.25 kg Kajzer impactor to a truck
     "bumper_height": (0.05, 1.5, "m", True),
     "ble_height": (0.05, 1.5, "m", True),
     "lbs_height": (0.02, 1.5, "m", True),
@@ -98,6 +100,8 @@ RANGES: Mapping[str, tuple] = {
     "condyle_stiffness": (1e3, 1e8, "N/m", True),
     "condyle_damping": (0.0, 1e5, "N s/m", True),
     "bone_stiffness_scale": (0.01, 100.0, "1", True),
+    "support_stiffness": (0.0, 1e8, "N/m", True),
+    "plate_free": (0.0, 1.0, "1", True),
 }
 
 
@@ -122,6 +126,7 @@ def default_params(frontend: str = "shape1") -> Params:
         damage_width=f(float(C.LIG_DAMAGE_WIDTH)),
         condyle_stiffness=f(float(C.CONDYLE_STIFFNESS)), condyle_damping=f(float(C.CONDYLE_DAMPING)),
         bone_stiffness_scale=f(1.0),
+        support_stiffness=f(float(C.KAJZER_SUPPORT_STIFFNESS)), plate_free=f(0.0),
     )
 
 

@@ -40,6 +40,8 @@ PARAM_COLUMNS = {
     "condyle_stiffness": ("condyle_stiffness_Npmm", 1e-3),
     "condyle_damping": ("condyle_damping_Nspm", 1.0),
     "bone_stiffness_scale": ("bone_stiffness_scale", 1.0),
+    "support_stiffness": ("support_stiffness_Npmm", 1e-3),
+    "plate_free": ("plate_free", 1.0),
 }
 
 # ligament keys in the metrics -> column prefix.  MCL is the superficial (anterior) MCL, as the
@@ -67,6 +69,14 @@ def _metric_columns() -> dict:
 
 
 METRIC_COLUMNS = _metric_columns()
+# metrics only some setups have (the Kajzer rig); a column appears when its metric exists
+OPTIONAL_METRIC_COLUMNS = {
+    "rig_peak_shear": ("rig_peak_shear_mm", 1e3),
+    "rig_peak_bending": ("rig_peak_bending_deg", 180.0 / math.pi),
+    "rig_min_bending": ("rig_min_bending_deg", 180.0 / math.pi),
+    "support_force": ("support_force_N", 1.0),
+    "support_force_2": ("support_force_2_N", 1.0),
+}
 STATUS_OK = "ok"
 PENETRATION_LIMITS = {  # definitions (constants.py): beyond these a variant is flagged
     "max_condyle_penetration": float(C.MAX_CONDYLE_PENETRATION),
@@ -100,7 +110,8 @@ def rows(params_batch, metrics_batch) -> pd.DataFrame:
     data = {}
     for field, (col, fac) in PARAM_COLUMNS.items():
         data[col] = np.asarray(getattr(pb, field), dtype=float).reshape(n) * fac
-    for key, (col, fac) in METRIC_COLUMNS.items():
+    cols = dict(METRIC_COLUMNS, **{k: v for k, v in OPTIONAL_METRIC_COLUMNS.items() if k in mb})
+    for key, (col, fac) in cols.items():
         v = np.asarray(mb[key], dtype=float).reshape(n) * fac
         if key.endswith("rupture_time"):
             v = np.where(np.isinf(v), np.nan, v)

@@ -116,12 +116,13 @@ def _condyle_pairs(lm):
     return plane_local, normal_local, np.array([0, 1, 0, 1])
 
 
-def _ground_contact(lm: LegModel, k: Kin, p: Params, body, local, radius):
-    """Penalty contact and regularised friction of spheres on the ground z = 0: (points, forces)."""
+def _ground_contact(lm: LegModel, k: Kin, p: Params, body, local, radius, surface_vx=0.0):
+    """Penalty contact and regularised friction of spheres on the ground z = 0, or on a plate at
+    z = 0 moving in x at ``surface_vx``: (points, forces on the spheres)."""
     fp, fv = _points(lm, k, body, local)
     gpen = radius - fp[:, 2]
     gn = F.penalty_contact(gpen, -fv[:, 2], float(C.GROUND_STIFFNESS), float(C.GROUND_DAMPING))
-    vt_g = fv * jnp.array([1.0, 1.0, 0.0])
+    vt_g = (fv - jnp.stack([surface_vx, 0.0 * surface_vx, 0.0 * surface_vx])) * jnp.array([1.0, 1.0, 0.0])
     ft_g = F.regularized_friction(vt_g, gn, p.ground_friction, float(C.FRICTION_VEL_EPS))
     return fp - jnp.array([0.0, 0.0, 1.0]) * radius, ft_g + gn[:, None] * jnp.array([0.0, 0.0, 1.0])
 
@@ -225,6 +226,8 @@ def custom_forces(lm: LegModel, sc: Scenario, p: Params, k: Kin, fs: ForceState)
     f_el = jax.vmap(lambda pe, pm, cv, s: F.hysteresis_force(pe, pm, cv[0], cv[1] * s, p.frontend_elastic_fraction))(
         pen_fe, pen_max, curves, scale)
     fn_fe = jnp.where(pen_fe > 0, jnp.maximum(f_el + p.frontend_damping * pen_rate_fe, 0.0), 0.0)
+    if not np.all(lm.frontend_active):  # the Kajzer rig: only the impactor strikes
+        fn_fe = fn_fe * jnp.asarray(lm.frontend_active, dtype)[:, None]
     vt_fe = vrel - jnp.sum(vrel * n3, -1, keepdims=True) * n3
     ft_fe = F.regularized_friction(vt_fe, fn_fe, p.car_friction, float(C.FRICTION_VEL_EPS))
     f_leg = fn_fe[..., None] * n3 + ft_fe
@@ -243,6 +246,23 @@ def custom_forces(lm: LegModel, sc: Scenario, p: Params, k: Kin, fs: ForceState)
             pts.append(gp)
             frc.append(gf)
 
+    # --- the Kajzer rig: foot on the plate (fixed, or free in x), femur support screws, markers
+    rig = {}
+    if lm.body == "kajzer":
+        vx_plate = k.qvel[lm.plate_dof]
+        gp, gf = _ground_contact(lm, k, p, np.full(4, lm.foot_body), lm.foot_points, lm.foot_point_radius, vx_plate)
+        # the plate takes the reaction only when it is free (plate_free = 1); fixed, it stays at rest
+        bodies += [np.full(4, lm.foot_body), np.full(4, lm.plate_body)]
+        pts += [gp, gp]
+        frc += [gf, -p.plate_free * gf]
+        sp, _ = _points(lm, k, lm.support_body, lm.support_local)
+        comp = p.support_stiffness * (sp[:, 0] - jnp.asarray(lm.support_x0, dtype))  # compressive force, N
+        bodies.append(lm.support_body)
+        pts.append(sp)
+        frc.append(jnp.stack([-comp, 0.0 * comp, 0.0 * comp], -1))
+        mp, _ = _points(lm, k, lm.marker_body, lm.marker_local)
+        rig = dict(support_force=comp, marker_pos=mp, plate_x=k.qpos[_qadr(lm, [lm.plate_dof])[0]])
+
     # --- full body: passive hips, lumbar spine and neck; pelvis, torso and head on the bonnet top
     if len(lm.passive_dof):
         pq = _qadr(lm, lm.passive_dof)
@@ -259,7 +279,7 @@ def custom_forces(lm: LegModel, sc: Scenario, p: Params, k: Kin, fs: ForceState)
     la = limb_aux[0]
     aux = dict(la, part_force=part_force, fe_pen=pen_fe, fe_pen_max=pen_max, veh_force_x=veh_force_x,
                lig_peak_strain=jnp.stack([a["lig_peak_strain"] for a in limb_aux]),
-               struck_lig_peak_strain=la["lig_peak_strain"])
+               struck_lig_peak_strain=la["lig_peak_strain"], **rig)
     return qfrc, xfrc, aux
 
 
@@ -422,6 +442,7 @@ class Carry(NamedTuple):
     lig_l_init: Any    # (nlig,) initial ligament lengths (m)
     step_i: Any        # step counter
     accel_hist: Any    # (nstep,) impact-level tibia acceleration, for the CFC-filtered peak
+    marker0: Any       # (3, 3) Kajzer markers P1-P3 at t = 0 (zeros without the rig)
 
 
 def _impact_point(lm: LegModel, p: Params):
@@ -452,6 +473,7 @@ def initial_carry(lm: LegModel, sc: Scenario, m: mjx.Model, p: Params) -> Carry:
     d = mjx.fwd_velocity(m, d)
     k = kin_from_mjx(d)
     pen0, *_ = frontend_penetration(lm, k, p, jnp.asarray(0.0, dtype))
+    pen0 = jnp.where(jnp.asarray(lm.frontend_active)[:, None] > 0, pen0, -jnp.inf)  # parts that strike
     veh_x0 = -(jnp.max(pen0) + float(C.INITIAL_GAP))
     l_init_all = []
     for limb in lm.limbs:
@@ -467,11 +489,17 @@ def initial_carry(lm: LegModel, sc: Scenario, m: mjx.Model, p: Params) -> Carry:
                  max_speed=z(()), condyle_pen=z(()), fe_pen=z(()))
     ninf = -jnp.inf
     soft = dict(section_moment=jnp.full(7, ninf, dtype), lig_elongation=jnp.full(lm.nlig, ninf, dtype),
-                part_force=jnp.full(3, ninf, dtype))
+                part_force=jnp.full(3, ninf, dtype), rupture_time=jnp.zeros(lm.nlig, dtype))
+    marker0 = jnp.zeros((3, 3), dtype)
+    if lm.body == "kajzer":
+        marker0, _ = _points(lm, k, lm.marker_body, lm.marker_local)
+        peaks.update(rig_shear=jnp.full((), -jnp.inf, dtype), rig_bending=jnp.full((), -jnp.inf, dtype),
+                     rig_bending_min=jnp.full((), jnp.inf, dtype), support_force=jnp.full(2, -jnp.inf, dtype))
+        soft["support_force"] = jnp.full((), ninf, dtype)
     body, local = _impact_point(lm, p)
     _, v0 = _points(lm, k, body, local)
     return Carry(d, fs, peaks, soft, v0, jnp.full(lm.nlig, jnp.inf, dtype), l_init, jnp.zeros((), jnp.int32),
-                 jnp.zeros(sc.nstep, dtype))
+                 jnp.zeros(sc.nstep, dtype), marker0)
 
 
 def physics_step(lm: LegModel, sc: Scenario, m: mjx.Model, p: Params, d: mjx.Data, fs: ForceState):
@@ -523,9 +551,20 @@ def make_step(lm: LegModel, sc: Scenario, m: mjx.Model, p: Params):
             section_moment=M.update_soft_peak(c.soft["section_moment"], jnp.abs(aux["section_moment"]), T["moment"]),
             lig_elongation=M.update_soft_peak(c.soft["lig_elongation"], peaks["lig_elongation"], T["elongation"]),
             part_force=M.update_soft_peak(c.soft["part_force"], aux["part_force"], T["force"]),
+            rupture_time=M.update_soft_rupture_time(c.soft["rupture_time"], aux["lig_damage"], dt),
         )
+        rig_ch = {}
+        if lm.body == "kajzer":
+            shear, bend = M.kajzer_shear_and_bending(aux["marker_pos"], c.marker0, float(C.KAJZER_MARKER_G))
+            peaks.update(rig_shear=jnp.maximum(pk["rig_shear"], shear),
+                         rig_bending=jnp.maximum(pk["rig_bending"], bend),
+                         rig_bending_min=jnp.minimum(pk["rig_bending_min"], bend),
+                         support_force=jnp.maximum(pk["support_force"], aux["support_force"]))
+            soft["support_force"] = M.update_soft_peak(c.soft["support_force"], aux["support_force"][0], T["force"])
+            rig_ch = dict(rig_shear=shear, rig_bending=bend, support_force=aux["support_force"],
+                          plate_x=aux["plate_x"], impactor_force=aux["part_force"][0])
         t_rup = M.update_rupture_time(c.t_rupture, aux["struck_lig_peak_strain"], p.lig_rupture_strain, t)
-        ch = dict(part_force=aux["part_force"], section_moment=aux["section_moment"],
+        ch = dict(**rig_ch,part_force=aux["part_force"], section_moment=aux["section_moment"],
                   lig_strain=aux["lig_strain"], lig_elongation=elong, lig_force=aux["lig_force"],
                   lig_damage=aux["lig_damage"], condyle_force=aux["condyle_force"],
                   knee_shear=aux["knee_shear"], knee_bending=aux["knee_bending"], tibia_accel=acc_x,
@@ -533,7 +572,7 @@ def make_step(lm: LegModel, sc: Scenario, m: mjx.Model, p: Params):
         rec = {name: ch[name] for name in sc.record}
         rec["time"] = t
         hist = jax.lax.dynamic_update_index_in_dim(c.accel_hist, acc_x, c.step_i, 0)
-        return Carry(d, fs, peaks, soft, v_imp, t_rup, c.lig_l_init, c.step_i + 1, hist), rec
+        return Carry(d, fs, peaks, soft, v_imp, t_rup, c.lig_l_init, c.step_i + 1, hist, c.marker0), rec
 
     return step
 
@@ -559,6 +598,7 @@ def finalize(lm: LegModel, c: Carry, dt: float) -> dict:
         out[f"{key}_strain"] = strain_rep[i]
         out[f"{key}_peak_strain"] = pk["lig_strain"][i]
         out[f"{key}_rupture_time"] = c.t_rupture[i]
+        out[f"soft_{key}_rupture_time"] = c.soft["rupture_time"][i]
     out["condyle_medial_force"] = pk["condyle_force"][0]
     out["condyle_lateral_force"] = pk["condyle_force"][1]
     out["tibia_accel"] = pk["tibia_accel"]
@@ -568,6 +608,13 @@ def finalize(lm: LegModel, c: Carry, dt: float) -> dict:
     out["max_speed"] = pk["max_speed"]
     out["max_condyle_penetration"] = pk["condyle_pen"]
     out["max_frontend_penetration"] = pk["fe_pen"]
+    if "rig_shear" in pk:  # the Kajzer rig (seed 002 Eqs. 1-2)
+        out["rig_peak_shear"] = pk["rig_shear"]
+        out["rig_peak_bending"] = pk["rig_bending"]
+        out["rig_min_bending"] = pk["rig_bending_min"]
+        out["support_force"] = pk["support_force"][0]
+        out["soft_support_force"] = T["force"] * c.soft["support_force"]
+        out["support_force_2"] = pk["support_force"][1]
     return out
 
 

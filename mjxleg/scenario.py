@@ -12,7 +12,9 @@ from . import constants as C
 from . import model as model_lib
 from .errors import ParamError
 
-SETUPS = ("isolated", "standing", "full_body")
+SETUPS = ("isolated", "standing", "full_body", "kajzer")
+SETUP_BODY = {"full_body": "full", "kajzer": "kajzer"}  # setup -> model.build body (default "limb")
+RIG_CHANNELS = ("rig_shear", "rig_bending", "support_force", "plate_x", "impactor_force")
 CHANNELS = {
     "part_force": "contact force magnitude per front-end part (bumper, ble, lbs) [N]",
     "section_moment": "bending moment at the 7 bone sections [N m]",
@@ -25,6 +27,11 @@ CHANNELS = {
     "knee_bending": "knee bending angle, valgus positive [rad]",
     "tibia_accel": "tibia acceleration at bumper level, impact direction [m/s^2]",
     "vehicle_x": "position of the bumper face [m]",
+    "rig_shear": "Kajzer rig: leg shearing displacement D of seed 002 Eq. (1) [m]",
+    "rig_bending": "Kajzer rig: leg bending angle beta of seed 002 Eq. (2) [rad]",
+    "support_force": "Kajzer rig: compressive force of the two femur support screws [N]",
+    "plate_x": "Kajzer rig: displacement of the foot plate [m]",
+    "impactor_force": "Kajzer rig: impactor contact force magnitude [N]",
     "qpos": "generalised positions",
     "xpos": "body positions [m]",
 }
@@ -39,13 +46,18 @@ class Scenario:
       setup: ``"isolated"`` (seed 004: limb + buttock launched at the fixed front-end, no ground)
         or ``"standing"`` (vehicle moving, limb standing on the ground with friction and gravity), or
         ``"full_body"`` (issue 5: the pedestrian, struck leg straight on the ground, the other leg
-        forward, upper body; ``butt_mass`` is unused).
+        forward, upper body; ``butt_mass`` is unused), or ``"kajzer"`` (issue 4, seed 002 Fig. 1: the
+        leg hangs from a fixed torso, two femur support screws, a 6.25 kg impactor; ``bumper_*`` is
+        the impactor, ``plate_free`` = 0 gives the shearing rig's fixed ground, 1 the bending rig's
+        sliding plate; ``butt_mass`` is unused).
       frontend: front-end preset giving the default heights and curves (``constants.FRONTENDS``).
       ligament_set: ``"wittek2000"`` (seed 002) or ``"lenhart2015"``.
       ankle_locked: weld the foot to the tibia.
       timestep: s.   duration: s.
       record: channels to record (keys of ``CHANNELS``).
       record_every: record every this many steps.
+      impact_side: ``"lateral"`` (the design convention: the struck left leg, hit on its lateral side)
+        or, for setup ``"kajzer"`` only, ``"medial"`` (the mirrored leg, hit on its medial side).
     """
 
     anthropometry: str = "us50m"
@@ -57,6 +69,7 @@ class Scenario:
     duration: float = float(C.DEFAULT_DURATION)
     record: tuple = ()
     record_every: int = 10
+    impact_side: str = "lateral"
 
     def __post_init__(self):
         if self.anthropometry not in C.ANTHROPOMETRIES:
@@ -65,6 +78,10 @@ class Scenario:
             raise ParamError(f"setup must be one of {SETUPS}, got {self.setup!r}")
         if self.frontend not in C.FRONTENDS:
             raise ParamError(f"frontend must be one of {sorted(C.FRONTENDS)}, got {self.frontend!r}")
+        if self.impact_side not in model_lib.IMPACT_SIDES or (self.impact_side != "lateral"
+                                                                and self.setup != "kajzer"):
+            raise ParamError(f"impact_side must be one of {model_lib.IMPACT_SIDES}; 'medial' only for setup "
+                             f"'kajzer', got {self.impact_side!r} for setup {self.setup!r}")
         if self.ligament_set not in ("wittek2000", "lenhart2015"):
             raise ParamError(f"ligament_set must be 'wittek2000' or 'lenhart2015', got {self.ligament_set!r}")
         if not (isinstance(self.timestep, (int, float)) and 1e-6 <= self.timestep <= 1e-3):
@@ -79,6 +96,8 @@ class Scenario:
         for ch in self.record:
             if ch not in CHANNELS:
                 raise ParamError(f"unknown record channel {ch!r}; known: {', '.join(CHANNELS)}")
+            if ch in RIG_CHANNELS and self.setup != "kajzer":
+                raise ParamError(f"record channel {ch!r} exists only for setup 'kajzer', not {self.setup!r}")
         if not (isinstance(self.record_every, int) and 1 <= self.record_every <= self.nstep):
             raise ParamError(f"record_every must be an integer in [1, {self.nstep}], got {self.record_every!r}")
 
@@ -95,7 +114,7 @@ class Scenario:
 
     def model(self) -> model_lib.LegModel:
         return model_lib.build(self.anthropometry, self.ligament_set, self.ankle_locked, self.frontend,
-                               float(self.timestep), "full" if self.setup == "full_body" else "limb")
+                               float(self.timestep), SETUP_BODY.get(self.setup, "limb"), self.impact_side)
 
     @property
     def hip_height(self) -> float:

@@ -77,7 +77,7 @@ BAD = [
     ("unknown-table", GOOD + "[outputs]\nx = 1\n", 13, ["outputs", "allowed keys", "grid"]),
     ("negative-mass", edit(7, "butt_mass = [0.0, -2.0, 4.0]"), 7, ["butt_mass", "-2", "[0, 60] kg", "out of range"]),
     ("negative-mass-base", edit(10, "vehicle_mass = -1500.0"), 10,
-     ["[base] vehicle_mass", "-1500", "[100, 100000] kg"]),
+     ["[base] vehicle_mass", "-1500", "[1, 100000] kg"]),
     ("nan-axis", edit(7, "butt_mass = [0.0, nan, 4.0]"), 7, ["butt_mass", "nan", "finite", "[0, 60] kg"]),
     ("nan-base", edit(10, "lig_stiffness_scale = nan"), 10, ["lig_stiffness_scale", "nan", "finite", "[0.05, 20] 1"]),
     ("bumper-above-hip", edit(8, "bumper_height = [0.45, 0.95]"), 8,
