@@ -28,3 +28,11 @@ def seed004_optimal_mass() -> pd.DataFrame:
     read off the figure; the seed fits no law to them.  Provenance per row: the CSV's header.
     """
     return pd.read_csv(ASSET_DIR / "seed004_fig14_optimal_mass.csv", comment="#")
+
+
+def seed002_table2() -> pd.DataFrame:
+    """Seed 002 Table 2: time of initial injury in Kajzer's tests (min, max, mean T_A) and the two
+    validation windows, per rig and speed, with the seed model's own first rupture where the text
+    gives it.  Columns: rig, speed_kmh, injury_min_ms, injury_max_ms, t_a_ms, window_all_ms,
+    window_ligament_ms, seed_model_first_rupture, seed_model_rupture_ms."""
+    return pd.read_csv(ASSET_DIR / "seed002_table2.csv", comment="#")
