@@ -11,11 +11,12 @@ from pathlib import Path
 from typing import Callable
 
 from ..errors import ParamError
-from . import buttock_mass, quickstart
+from . import buttock_mass, kajzer, quickstart
 
 STUDIES: dict[str, tuple[Callable, str]] = {
     "quickstart": (quickstart.run, quickstart.DESCRIPTION),
     "buttock_mass": (buttock_mass.run, buttock_mass.DESCRIPTION),
+    "kajzer": (kajzer.run, kajzer.DESCRIPTION),
 }
 
 
