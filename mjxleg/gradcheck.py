@@ -22,32 +22,19 @@ METRICS = ("soft_femur_up_moment", "soft_amcl_elongation")
 PARAMS = ("butt_mass", "lig_stiffness_scale")
 
 
-def check(duration: float = 0.015, x0=(2.0, 1.0), rel_step: float = 1e-4, damage_width: float = 0.02,
-          anthropometry: str = "us50m") -> dict:
-    """Jacobian of the smooth peaks ``METRICS`` w.r.t. ``PARAMS`` by jacfwd and by central differences.
-
-    Args:
-      duration: simulated time (s).  x0: the point (kg, -).  rel_step: FD step relative to x0.
-      damage_width: rupture-mask temperature (the wide value calibration starts from).
-
-    Returns:
-      dict with dtype, J (jacfwd), J_fd (central differences) and rel (elementwise |J - J_fd| / |J_fd|).
-    """
+def _jacobian_check(sc, base, params, metrics, x0, rel_step) -> dict:
+    """jacfwd and central differences of ``metrics`` w.r.t. ``params`` at ``x0`` for one rollout."""
     from mujoco import mjx
 
-    import mjxleg
     from mjxleg import rollout
 
-    sc = mjxleg.Scenario(anthropometry=anthropometry, duration=duration, record_every=1)
-    sc = mjxleg.Scenario(anthropometry=anthropometry, duration=duration, record_every=sc.nstep)
     lm = sc.model()
     m0 = mjx.put_model(lm.mj, impl="jax")
-    base = jax.tree_util.tree_map(jnp.asarray, mjxleg.default_params()).replace(damage_width=damage_width)
 
     def f(x):
-        p = base.replace(**{PARAMS[0]: x[0], PARAMS[1]: x[1]})
+        p = base.replace(**{name: x[i] for i, name in enumerate(params)})
         met, _ = rollout.run_one(lm, sc, m0, p)
-        return jnp.stack([met[k] for k in METRICS])
+        return jnp.stack([met[k] for k in metrics])
 
     x = jnp.asarray(x0, dtype=float)
     fj = jax.jit(f)
@@ -59,15 +46,59 @@ def check(duration: float = 0.015, x0=(2.0, 1.0), rel_step: float = 1e-4, damage
         e = jnp.zeros(len(x0), x.dtype).at[j].set(h)
         J_fd[:, j] = (np.asarray(fj(x + e)) - np.asarray(fj(x - e))) / (2 * h)
     rel = np.abs(J - J_fd) / np.abs(J_fd)
-    return {"dtype": str(y0.dtype), "duration": duration, "metrics": METRICS, "params": PARAMS,
+    return {"dtype": str(y0.dtype), "duration": sc.duration, "metrics": tuple(metrics), "params": tuple(params),
+            "x0": [float(v) for v in x0], "value": np.asarray(y0).tolist(),
             "J": J.tolist(), "J_fd": J_fd.tolist(), "rel": rel.tolist()}
+
+
+def _one_record(sc_kw: dict):
+    import mjxleg
+
+    sc = mjxleg.Scenario(**sc_kw, record_every=1)
+    return mjxleg.Scenario(**sc_kw, record_every=sc.nstep)
+
+
+def check(duration: float = 0.015, x0=(2.0, 1.0), rel_step: float = 1e-4, damage_width: float = 0.02,
+          anthropometry: str = "us50m") -> dict:
+    """Jacobian of the smooth peaks ``METRICS`` w.r.t. ``PARAMS`` by jacfwd and by central differences.
+
+    Args:
+      duration: simulated time (s).  x0: the point (kg, -).  rel_step: FD step relative to x0.
+      damage_width: rupture-mask temperature (the wide value calibration starts from).
+
+    Returns:
+      dict with dtype, J (jacfwd), J_fd (central differences) and rel (elementwise |J - J_fd| / |J_fd|).
+    """
+    import mjxleg
+
+    sc = _one_record(dict(anthropometry=anthropometry, duration=duration))
+    base = jax.tree_util.tree_map(jnp.asarray, mjxleg.default_params()).replace(damage_width=damage_width)
+    return _jacobian_check(sc, base, PARAMS, METRICS, x0, rel_step)
+
+
+RIG_METRICS = ("soft_pmcl_rupture_time", "support_force")
+RIG_PARAMS = ("lig_rupture_strain", "support_stiffness")
+
+
+def check_kajzer(duration: float = 0.012, x0=(0.10, 3.78e4), rel_step: float = 1e-4,
+                 damage_width: float = 0.02) -> dict:
+    """The same check on the Kajzer bending rig at 40 km/h, medial impact (``mjxleg.kajzer``): the smooth
+    PMCL rupture time and the trochanter support peak w.r.t. the rupture strain and the screw stiffness,
+    the two quantities the study ``kajzer`` calibrates."""
+    from mjxleg import kajzer
+
+    sc = _one_record(dict(setup="kajzer", impact_side="medial", duration=duration))
+    base = jax.tree_util.tree_map(jnp.asarray, kajzer.rig_params("bending", 40.0)).replace(damage_width=damage_width)
+    return _jacobian_check(sc, base, RIG_PARAMS, RIG_METRICS, x0, rel_step)
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m mjxleg.gradcheck")
-    ap.add_argument("--duration", type=float, default=0.015)
+    ap.add_argument("--duration", type=float, default=None, help="simulated time, s (default 0.015; rig 0.012)")
+    ap.add_argument("--rig", action="store_true", help="check the Kajzer bending rig (check_kajzer) instead")
     args = ap.parse_args(argv)
-    print(json.dumps(check(duration=args.duration)))
+    fn = check_kajzer if args.rig else check
+    print(json.dumps(fn(**({} if args.duration is None else {"duration": args.duration}))))
     return 0
 
 
