@@ -18,15 +18,21 @@ REL_TOL = 0.05      # issue 2: relative error <= 5 %
 DURATION = 0.015    # s; the same check over the full 50 ms gave a max relative error of 0.24 %
 
 
-def test_jacfwd_matches_central_differences_float64():
+def _gradcheck(*args):
+    """Run ``python -m mjxleg.gradcheck ARGS`` with float64 on from the start; (result, J, J_fd, rel)."""
     env = dict(os.environ, JAX_ENABLE_X64="1")
-    out = subprocess.run([sys.executable, "-m", "mjxleg.gradcheck", "--duration", str(DURATION)],
+    out = subprocess.run([sys.executable, "-m", "mjxleg.gradcheck", *args],
                          capture_output=True, text=True, env=env, timeout=1200)
     assert out.returncode == 0, out.stderr[-3000:]
     r = json.loads(out.stdout.strip().splitlines()[-1])
     assert r["dtype"] == "float64"
     J, J_fd, rel = (np.array(r[k]) for k in ("J", "J_fd", "rel"))
     print(f"\njacfwd (rows {r['metrics']}, cols {r['params']}):\n{J}\ncentral FD:\n{J_fd}\nrelative error:\n{rel}")
+    return r, J, J_fd, rel
+
+
+def test_jacfwd_matches_central_differences_float64():
+    r, J, J_fd, rel = _gradcheck("--duration", str(DURATION))
     assert np.all(np.isfinite(J))
     assert np.all(np.abs(J_fd) > 0), J_fd       # every entry is a real sensitivity
     assert rel.max() <= REL_TOL, rel
@@ -36,14 +42,7 @@ def test_kajzer_rig_gradients_match_central_differences_float64():
     """The Kajzer bending rig (40 km/h, medial side): the smooth PMCL rupture time and the trochanter
     support peak w.r.t. the rupture strain and the screw stiffness (the study's two calibrations).
     Measured: max relative error 6e-7 over 12 ms (rupture at ~8 ms with a 10 % rupture strain)."""
-    env = dict(os.environ, JAX_ENABLE_X64="1")
-    out = subprocess.run([sys.executable, "-m", "mjxleg.gradcheck", "--rig"],
-                         capture_output=True, text=True, env=env, timeout=1200)
-    assert out.returncode == 0, out.stderr[-3000:]
-    r = json.loads(out.stdout.strip().splitlines()[-1])
-    assert r["dtype"] == "float64"
-    J, J_fd, rel = (np.array(r[k]) for k in ("J", "J_fd", "rel"))
-    print(f"\njacfwd (rows {r['metrics']}, cols {r['params']}):\n{J}\ncentral FD:\n{J_fd}\nrelative error:\n{rel}")
+    r, J, J_fd, rel = _gradcheck("--rig")
     assert 0.0 < r["value"][0] < r["duration"]          # the PMCL ruptures inside the window
     assert J[0, 0] > 0                                  # a higher rupture strain ruptures later
     assert np.all(np.abs(J_fd) > 0), J_fd
