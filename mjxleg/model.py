@@ -495,10 +495,6 @@ def build(anthropometry: str = "us50m", ligament_set: str = "wittek2000", ankle_
     rig = body == "kajzer"
 
     hip_sep = float(C.HIP_JOINT_SEPARATION) * an.stature / C.US50M.stature
-    def hipj(pre, S):  # hip flexion, abduction, rotation; mirrored (-S a) on the right
-        return [_hinge(f"{pre}hip_flex", (1, 0, 0)), _hinge(f"{pre}hip_abd", (0, S, 0)),
-                _hinge(f"{pre}hip_rot", (0, 0, S))]
-
     if rig:
         med = impact_side == "medial"
         # a ball joint, not three hinges: MJX's kinematics is ~3x slower with three hinges on the root body;
@@ -522,6 +518,10 @@ def build(anthropometry: str = "us50m", ligament_set: str = "wittek2000", ankle_
         body_xml = leg
         datas = [("", False, ldata)]
     else:
+        def hipj(pre, S):  # hip flexion, abduction, rotation; mirrored (-S a) on the right
+            return [_hinge(f"{pre}hip_flex", (1, 0, 0)), _hinge(f"{pre}hip_abd", (0, S, 0)),
+                    _hinge(f"{pre}hip_rot", (0, 0, S))]
+
         left, ten_l, dl = _limb_xml(an, lig, prefix="", mirror=False, ankle_locked=ankle_locked,
                                     root_pos=(-hip_sep / 2, 0, 0), root_joints=hipj("", 1))
         th = float(C.WALKING_HIP_FLEXION)
