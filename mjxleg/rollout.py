@@ -564,7 +564,7 @@ def make_step(lm: LegModel, sc: Scenario, m: mjx.Model, p: Params):
             rig_ch = dict(rig_shear=shear, rig_bending=bend, support_force=aux["support_force"],
                           plate_x=aux["plate_x"], impactor_force=aux["part_force"][0])
         t_rup = M.update_rupture_time(c.t_rupture, aux["struck_lig_peak_strain"], p.lig_rupture_strain, t)
-        ch = dict(**rig_ch,part_force=aux["part_force"], section_moment=aux["section_moment"],
+        ch = dict(**rig_ch, part_force=aux["part_force"], section_moment=aux["section_moment"],
                   lig_strain=aux["lig_strain"], lig_elongation=elong, lig_force=aux["lig_force"],
                   lig_damage=aux["lig_damage"], condyle_force=aux["condyle_force"],
                   knee_shear=aux["knee_shear"], knee_bending=aux["knee_bending"], tibia_accel=acc_x,
