@@ -23,12 +23,13 @@ import pandas as pd
 
 from . import constants as C
 from . import params as P
+from . import results
 from .errors import ParamError
 from .scenario import Scenario
 
 RIGS = ("shearing", "bending")
-# the five named ligaments, in the order of anatomy's ligament sets, with their report names
-LIGAMENTS = {"acl": "ACL", "pcl": "PCL", "lcl": "LCL", "mcl": "AMCL", "pmcl": "PMCL"}
+# the five named ligaments: summary column prefix -> name (results.LIGAMENT_COLUMNS read backwards)
+LIGAMENTS = {col: key.upper() for key, col in results.LIGAMENT_COLUMNS.items()}
 MCL_PARTS = ("AMCL", "PMCL")   # seed 002's "MCL" is its anterior and posterior bundles
 CRUCIATE_OR_COLLATERAL = ("ACL", "PCL", "LCL", "AMCL", "PMCL")
 

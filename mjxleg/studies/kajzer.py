@@ -65,6 +65,11 @@ def cases() -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def _is_reference(df: pd.DataFrame, friction: str = "friction"):
+    """Mask of the reference cases: friction 0.2 (seed 002) and the reference ligament stiffness."""
+    return (df["lig_stiffness_scale"] == 1.0) & np.isclose(df[friction], float(C.GROUND_FRICTION))
+
+
 def _grid(cs: pd.DataFrame, rupture_strain: float, support_stiffness: float) -> dict:
     g = {k: [] for k in ("bumper_height", "plate_free", "speed", "ground_friction", "lig_stiffness_scale")}
     for _, c in cs.iterrows():
@@ -115,7 +120,7 @@ def _summarise(df: pd.DataFrame, cs: pd.DataFrame, hist: dict, side: str, source
                    min_bending_deg=r["rig_min_bending_deg"], first_rupture=name, first_rupture_ms=t_ms,
                    in_table2_window=_in_window(c["setup"], c["speed_kmh"], name, t_ms, table2),
                    support_force_N=r["support_force_N"], status=r["status"])
-        for key in ("acl", "pcl", "lcl", "mcl", "pmcl"):
+        for key in kajzer.LIGAMENTS:
             row[f"{key}_rupture_ms"] = r[f"{key}_rupture_ms"]
         row["_variant"] = int(r["variant"])
         out.append(row)
@@ -129,7 +134,7 @@ def _effects(summary: pd.DataFrame, hists: dict) -> pd.DataFrame:
     for (side, src, rig, v), g in summary.groupby(["impact_side", "rupture_strain_source", "setup", "speed_kmh"]):
         h = hists[(side, src)]
         mu0 = float(C.GROUND_FRICTION)
-        ref = g[(np.isclose(g["friction"], mu0)) & (g["lig_stiffness_scale"] == 1.0)].iloc[0]
+        ref = g[_is_reference(g)].iloc[0]
         for factor, col, val in (("friction", "friction", 2 * mu0), ("friction", "friction", 0.5 * mu0),
                                  ("stiffness", "lig_stiffness_scale", 2.0), ("stiffness", "lig_stiffness_scale", 0.5)):
             other = "lig_stiffness_scale" if factor == "friction" else "friction"
@@ -174,8 +179,7 @@ def run(out_dir: Path, *, quick: bool = False, chunk_size: int = 10) -> pd.DataF
     sides = SIDES[:1] if quick else SIDES
     cs = cases()
     if quick:
-        cs = cs[(cs["lig_stiffness_scale"] == 1.0) & np.isclose(cs["friction"], float(C.GROUND_FRICTION))]
-        cs = cs.reset_index(drop=True)
+        cs = cs[_is_reference(cs)].reset_index(drop=True)
     cal_rows = []
 
     # 1. support screws
@@ -192,22 +196,21 @@ def run(out_dir: Path, *, quick: bool = False, chunk_size: int = 10) -> pd.DataF
 
     # 2. reference sweeps (seed 002's 25 % rupture strain)
     eps0 = float(C.LIG_RUPTURE_STRAIN)
-    frames, hists = [], {}
+    frames, hists, sweeps = [], {}, {}
     for side in sides:
         sc = kajzer.scenario(side, duration=duration, record=RECORD)
         d = out_dir / f"sweep_{side}_seed002"
         df = api.sweep(sc, _grid(cs, eps0, ks), base=kajzer.base_params(), chunk_size=chunk_size, out_dir=d)
+        sweeps[side] = df
         hists[(side, "seed002")] = _histories(d)
         frames.append(_summarise(df, cs, hists[(side, "seed002")], side, "seed002"))
     summary = pd.concat(frames, ignore_index=True)
 
     # 3. the 40 km/h bending test: MCL first within Table 2?  If not, fit the rupture strain.
     if not quick:
-        b40 = summary[(summary["setup"] == "bending") & (summary["speed_kmh"] == 40.0)
-                      & (summary["lig_stiffness_scale"] == 1.0)
-                      & np.isclose(summary["friction"], float(C.GROUND_FRICTION))]
+        b40 = summary[(summary["setup"] == "bending") & (summary["speed_kmh"] == 40.0) & _is_reference(summary)]
         if not b40["in_table2_window"].any():
-            side = _mcl_side(out_dir, sides, ks, eps0)
+            side = _mcl_side(sweeps)
             t2 = published.seed002_table2()
             t_a = float(t2[(t2["rig"] == "bending") & (t2["speed_kmh"] == 40)]["t_a_ms"].iloc[0]) / 1e3
             key = {"what": "lig_rupture_strain", "side": side, "t_a_s": t_a, "support_stiffness": ks}
@@ -239,25 +242,24 @@ def run(out_dir: Path, *, quick: bool = False, chunk_size: int = 10) -> pd.DataF
     return summary[COLUMNS]
 
 
-def _mcl_side(out_dir: Path, sides, ks: float, eps0: float) -> str:
-    """The side whose 40 km/h bending test strains an MCL bundle most (of the five ligaments)."""
-    best, best_margin = sides[0], -math.inf
-    for side in sides:
-        d = out_dir / f"sweep_{side}_seed002"
-        df = results.load(d)
-        sel = df[(df["plate_free"] == 1.0) & np.isclose(df["speed_kmh"], 40.0) & (df["lig_stiffness_scale"] == 1.0)
-                 & np.isclose(df["ground_friction"], float(C.GROUND_FRICTION))].iloc[0]
+def _mcl_side(sweeps: dict) -> str:
+    """The side whose 40 km/h bending test strains an MCL bundle most (of the five ligaments).
+
+    ``sweeps``: side -> the reference sweep's rows (``api.sweep`` output, edge-unit columns)."""
+    best, best_margin = None, -math.inf
+    for side, df in sweeps.items():
+        sel = df[(df["plate_free"] == 1.0) & np.isclose(df["speed_kmh"], 40.0)
+                 & _is_reference(df, friction="ground_friction")].iloc[0]
         mcl = max(sel["mcl_strain_pct"], sel["pmcl_strain_pct"])
         other = max(sel["acl_strain_pct"], sel["pcl_strain_pct"], sel["lcl_strain_pct"])
         if mcl - other > best_margin:
             best, best_margin = side, mcl - other
     return best
 
-
 def _timing(summary: pd.DataFrame) -> pd.DataFrame:
     """First rupture of the reference cases (friction 0.2, stiffness 1) against seed 002 Table 2."""
     t2 = published.seed002_table2()
-    ref = summary[(summary["lig_stiffness_scale"] == 1.0) & np.isclose(summary["friction"], float(C.GROUND_FRICTION))]
+    ref = summary[_is_reference(summary)]
     rows = []
     for _, r in ref.iterrows():
         t = t2[(t2["rig"] == r["setup"]) & (t2["speed_kmh"] == r["speed_kmh"])].iloc[0]
@@ -307,14 +309,14 @@ def _plots(summary: pd.DataFrame, hists: dict, out_dir: Path) -> None:
                     continue
                 w = t2[(t2["rig"] == rig) & (t2["speed_kmh"] == v)].iloc[0]
                 fig, axes = plt.subplots(1, 3, figsize=(15, 4))
+                is_ref = _is_reference(g)
                 for ax, (ch, label, fac) in zip(axes, chans):
-                    for _, r in g.iterrows():
+                    for idx, r in g.iterrows():
                         t, x = h[int(r["_variant"])][ch]
                         lab = f"μ={r['friction']:.2f}, k×{r['lig_stiffness_scale']:g}"
                         ls = "-" if r["lig_stiffness_scale"] == 1.0 else "--"
                         ax.plot(1e3 * t, fac * x, ls, label=lab)
-                        if np.isfinite(r["first_rupture_ms"]) and r["lig_stiffness_scale"] == 1.0 \
-                                and np.isclose(r["friction"], float(C.GROUND_FRICTION)):
+                        if np.isfinite(r["first_rupture_ms"]) and is_ref.loc[idx]:
                             ax.axvline(r["first_rupture_ms"], color="k", lw=0.8, ls=":")
                     ax.axvspan(w["injury_min_ms"], w["injury_max_ms"], color="red", alpha=0.12,
                                label="Table 2: initial injury (tests)")
@@ -325,7 +327,7 @@ def _plots(summary: pd.DataFrame, hists: dict, out_dir: Path) -> None:
                     ax.set_ylabel(label)
                     ax.grid(alpha=0.3)
                 axes[0].legend(fontsize=7)
-                first = g[(g["lig_stiffness_scale"] == 1.0) & np.isclose(g["friction"], float(C.GROUND_FRICTION))]
+                first = g[is_ref]
                 fr = first.iloc[0] if len(first) else None
                 fr_txt = f"first rupture {fr['first_rupture']} at {fr['first_rupture_ms']:.1f} ms" if fr is not None \
                     and fr["first_rupture"] != "none" else "no rupture"
