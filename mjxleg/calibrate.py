@@ -2,7 +2,10 @@
 
 The flow of design.md under differentiation: ``Params`` -> rollout -> smooth metrics -> loss
 against a reference -> forward-mode gradient (``jax.jacfwd``: few free parameters, any solver
-iteration count) -> an ``optax`` update.  Several starting points advance together in one compiled
+iteration count) -> an ``optax`` update.  One parameter set can be fitted to several cases at once
+(a batched ``params0`` and one reference row per case), and free parameters that are not Params fields
+reach the model through a ``transform`` (for example scales that rebuild a curve leaf).  Several
+starting points advance together in one compiled
 step (``lax.map`` over the starts by default, ``vmap`` on request); the rupture masks are annealed
 from wide to sharp; bounded parameters are optimised through a sigmoid reparametrisation, so every
 iterate stays inside its bounds.
@@ -74,9 +77,10 @@ class CalibrationResult:
       grad_norm_history_all: ``(steps, nstart)``.
       values_history: ``(steps + 1, nstart, nfree)`` iterates, the last one the fitted values.
       damage_width_history: ``(steps,)`` rupture-mask temperature at each step.
-      reference: the reference in SI units, keyed by ``rollout.finalize`` metric names.
+      reference: the reference in SI units, keyed by ``rollout.finalize`` metric names (a list of such
+        dicts, one per case, for a multi-case calibration).
       loss_metrics: reference name -> the metric the built-in losses compare (``soft_`` when it exists).
-      metrics: ``loss_metrics`` name -> model value at the best fit (SI).
+      metrics: ``loss_metrics`` name -> model value at the best fit (SI; ``(ncase,)`` when multi-case).
       n_simulations: rollouts spent: ``(steps + 1) * nstart``, each one forward pass carrying
         ``nfree`` forward-mode tangents (the gradient costs no further rollouts).
       compile_s: seconds spent compiling (0 when the step came from this process's cache).
@@ -134,11 +138,29 @@ def _column_to_key() -> dict:
     return {col: (key, fac) for key, (col, fac) in cols.items()}
 
 
-def _resolve_reference(scenario: Scenario, reference, metrics: Sequence[str] | None) -> dict:
-    """SI reference ``{finalize key: value}`` from SI keys or edge-unit column names."""
+def _resolve_references(scenario: Scenario, reference, metrics: Sequence[str] | None):
+    """(list of SI reference dicts, one per case; multi-case?) from a row or from rows.
+
+    A dict or a Series is one case; a DataFrame or a list/tuple of dicts/Series gives one case per row,
+    every row with the same metric names."""
     if isinstance(reference, pd.DataFrame):
-        raise ParamError("reference must be one row (a pandas Series or a dict), got a DataFrame; "
-                         "select a row, e.g. df.iloc[0]")
+        rows = [r for _, r in reference.iterrows()]
+    elif isinstance(reference, (list, tuple)):
+        rows = list(reference)
+    else:
+        return [_resolve_reference(scenario, reference, metrics)], False
+    if not rows:
+        raise ParamError("reference has no rows: give one mapping of metric values per case")
+    refs = [_resolve_reference(scenario, r, metrics) for r in rows]
+    for i, r in enumerate(refs[1:], 1):
+        if tuple(r) != tuple(refs[0]):
+            raise ParamError(f"reference row {i} has the metrics {', '.join(r)}; every row must have those of row 0: "
+                             f"{', '.join(refs[0])}")
+    return refs, True
+
+
+def _resolve_reference(scenario: Scenario, reference, metrics: Sequence[str] | None) -> dict:
+    """SI reference ``{finalize key: value}`` from SI keys or edge-unit column names (one case)."""
     if isinstance(reference, pd.Series):
         items = dict(reference.items())
     elif isinstance(reference, Mapping):
@@ -181,7 +203,7 @@ def _resolve_reference(scenario: Scenario, reference, metrics: Sequence[str] | N
     return out
 
 
-def _resolve_free(free) -> tuple:
+def _resolve_free(free, transform=None) -> tuple:
     if isinstance(free, str):
         free = [free]
     free = tuple(free)
@@ -191,8 +213,11 @@ def _resolve_free(free) -> tuple:
         if name in P.CURVE_FIELDS:
             raise ParamError(f"{name} is a curve and cannot be free; free parameters must be scalars: "
                              f"{', '.join(P.SCALAR_FIELDS)}")
-        if name not in P.FIELDS:
-            raise ParamError(f"unknown free parameter {name!r}; known Params fields: {', '.join(P.SCALAR_FIELDS)}")
+        if not isinstance(name, str) or not name.isidentifier():
+            raise ParamError(f"free parameter names must be identifiers, got {name!r}")
+        if name not in P.FIELDS and transform is None:
+            raise ParamError(f"unknown free parameter {name!r}; known Params fields: {', '.join(P.SCALAR_FIELDS)} "
+                             f"(other names need a transform, see calibrate)")
         if name == "damage_width":
             raise ParamError("damage_width cannot be free: calibration anneals it (see the damage_width argument)")
     if len(set(free)) != len(free):
@@ -207,7 +232,13 @@ def _resolve_bounds(scenario: Scenario, free: tuple, bounds: Mapping | None) -> 
         raise ParamError(f"bounds given for {unknown[0]!r}, which is not free; free: {', '.join(free)}")
     out = {}
     for name in free:
-        lo_r, hi_r, unit, _ = P.RANGES[name]
+        if name not in P.FIELDS:   # a parameter of the transform: its bounds are its range
+            if name not in bounds:
+                raise ParamError(f"bounds must be given for {name!r}: it is not a Params field (the transform's "
+                                 f"parameter), so it has no range in params.RANGES")
+            lo_r, hi_r, unit = -math.inf, math.inf, ""
+        else:
+            lo_r, hi_r, unit, _ = P.RANGES[name]
         if name in P.HIP_BOUNDED:
             hi_r = min(hi_r, scenario.hip_height)
         if name in bounds:
@@ -226,19 +257,31 @@ def _resolve_bounds(scenario: Scenario, free: tuple, bounds: Mapping | None) -> 
     return out
 
 
-def _resolve_params0(scenario: Scenario, params0) -> P.Params:
+def _resolve_params0(scenario: Scenario, params0, ncase: int | None = None) -> P.Params:
+    """One unbatched Params (``ncase`` None), or a Params batched over ``ncase`` cases (leading axis)."""
     p = jax.tree_util.tree_map(jnp.asarray, P.from_spec(scenario.frontend, params0, "params0"))
     ref = P.default_params(scenario.frontend)
     for name in P.FIELDS:
-        if jnp.ndim(getattr(p, name)) != jnp.ndim(getattr(ref, name)):
-            raise ParamError(f"params0 must be one unbatched Params; {name} has shape {jnp.shape(getattr(p, name))}")
+        shape, nd = jnp.shape(getattr(p, name)), jnp.ndim(getattr(ref, name))
+        if ncase is None and len(shape) != nd:
+            raise ParamError(f"params0 must be one unbatched Params; {name} has shape {shape} (a batched params0 "
+                             f"needs one reference row per case)")
+        if ncase is not None and (len(shape) != nd + 1 or shape[0] != ncase):
+            raise ParamError(f"params0 must be batched over the {ncase} reference rows (leading axis {ncase}, "
+                             f"e.g. params.stack); {name} has shape {shape}")
     return P.validate(p, scenario.hip_height)
 
 
 def _resolve_starts(starts, params0: P.Params, free: tuple, bounds: dict) -> np.ndarray:
     lo = np.array([bounds[n][0] for n in free])
     hi = np.array([bounds[n][1] for n in free])
-    x0 = np.array([float(getattr(params0, n)) for n in free])
+    if isinstance(starts, (int, np.integer, type(None))) and not isinstance(starts, bool):
+        derived = [n for n in free if n not in P.FIELDS]
+        if derived:
+            raise ParamError(f"starts must be an array (nstart, {len(free)}) of values: {derived[0]!r} is a parameter "
+                             f"of the transform, so params0 holds no start value for it")
+        # the first case's value (the free leaves of a batched params0 are overwritten by the fit)
+        x0 = np.array([_first(getattr(params0, n)) for n in free])
     if starts is None:
         starts = 1
     if isinstance(starts, (int, np.integer)) and not isinstance(starts, bool):
@@ -275,6 +318,11 @@ def _resolve_starts(starts, params0: P.Params, free: tuple, bounds: dict) -> np.
 # ----------------------------------------------------------------------------------------------
 # Reparametrisation and losses
 # ----------------------------------------------------------------------------------------------
+def _first(x) -> float:
+    """The first case's value of a leaf (the leaf itself for one case)."""
+    return float(np.asarray(x).reshape(-1)[0])
+
+
 def _to_z(x, lo, hi):
     u = (np.asarray(x, float) - lo) / (hi - lo)
     return np.log(u) - np.log1p(-u)
@@ -319,18 +367,36 @@ def _widths(steps: int, wide: float, sharp: float) -> np.ndarray:
 # ----------------------------------------------------------------------------------------------
 # The compiled update step
 # ----------------------------------------------------------------------------------------------
+def _apply_free(base: P.Params, free: tuple, x, transform, width=None) -> P.Params:
+    """``base`` (one case) with the free values ``x`` (SI, ``free`` order): the Params fields replaced, then
+    ``transform(params, values)`` applied when given (``values``: every free name -> its value)."""
+    values = {n: x[j] for j, n in enumerate(free)}
+    direct = {n: v for n, v in values.items() if n in P.FIELDS}
+    if width is not None:
+        direct["damage_width"] = width
+    p = dataclasses.replace(base, **direct)
+    return p if transform is None else transform(p, values)
+
+
 def _build_update(scenario: Scenario, free: tuple, nstart: int, ref_keys: tuple, names: tuple, loss, optimizer,
-                  batch, gauss_newton):
+                  batch, gauss_newton, transform=None, multi=False):
     lm = scenario.model()
     m0 = mjx.put_model(lm.mj, impl="jax")
 
+    def run_case(x, b, width):
+        return rollout.run_one(lm, scenario, m0, _apply_free(b, free, x, transform, width))[0]
+
     def loss_of_z(z, base, lo, hi, ref, width):
         x = lo + (hi - lo) * jax.nn.sigmoid(z)
-        p = dataclasses.replace(base, damage_width=width, **{n: x[j] for j, n in enumerate(free)})
-        met, _ = rollout.run_one(lm, scenario, m0, p)
-        mvec = jnp.stack([met[k] for k in names])
+        if multi:   # the cases one after another (lax.map: one batch level, see ``batch``)
+            met = jax.lax.map(lambda b: run_case(x, b, width), base)
+            mvec = jnp.stack([met[k] for k in names], -1).reshape(-1)  # case-major, as ``ref``
+        else:
+            met = run_case(x, base, width)
+            mvec = jnp.stack([met[k] for k in names])
         if callable(loss):
-            val = loss(met, dict(zip(ref_keys, ref)))
+            rk = ref.reshape(-1, len(ref_keys)).T if multi else ref
+            val = loss(met, dict(zip(ref_keys, rk)))
         else:
             val = _BUILTIN[loss](mvec, ref)
         val = jnp.asarray(val, mvec.dtype).reshape(())
@@ -354,7 +420,7 @@ def _build_update(scenario: Scenario, free: tuple, nstart: int, ref_keys: tuple,
         d = g
         if gauss_newton is not None:   # Levenberg-Marquardt direction in the metric of relative residuals
             jr = jm / jnp.abs(ref)[:, None]
-            G = (2.0 / len(ref_keys)) * jr.T @ jr
+            G = (2.0 / len(ref)) * jr.T @ jr
             eye = jnp.eye(len(free), dtype=G.dtype)
             d = jnp.linalg.solve(G + (gauss_newton * jnp.trace(G) / len(free) + 1e-12) * eye, g)
         upd, state = optimizer.update(d, state, z)
@@ -411,24 +477,38 @@ class _Problem:
     batch: str
     gauss_newton: float | None
     smooth: bool
+    transform: Callable | None = None
+    references: list | None = None   # one SI reference dict per case (multi-case), else None
+
+    @property
+    def multi(self) -> bool:
+        return self.references is not None
+
+    def ref_array(self) -> np.ndarray:
+        """The reference values in the order of the model's metric vector (case-major when multi-case)."""
+        refs = self.references if self.multi else [self.reference]
+        return np.array([[r[k] for k in self.ref_keys] for r in refs], float).reshape(-1)
 
 
 def _problem(scenario, params0, free, loss, reference, metrics, bounds, starts, optimizer, batch,
-             gauss_newton, smooth=True) -> _Problem:
+             gauss_newton, smooth=True, transform=None) -> _Problem:
     if gauss_newton is not None and not (isinstance(gauss_newton, (int, float)) and gauss_newton >= 0):
         raise ParamError(f"gauss_newton must be None or a damping >= 0, got {gauss_newton!r}")
     if batch not in BATCH_MODES:
         raise ParamError(f"batch must be one of {BATCH_MODES}, got {batch!r}")
     if not isinstance(scenario, Scenario):
         raise ParamError(f"scenario must be a mjxleg.Scenario, got {type(scenario).__name__}")
-    free = _resolve_free(free)
+    if transform is not None and not callable(transform):
+        raise ParamError(f"transform must be None or a callable transform(params, values) -> Params, got {transform!r}")
+    free = _resolve_free(free, transform)
     if not (callable(loss) or loss in LOSSES):
         raise ParamError(f"loss must be one of {LOSSES} or a callable loss(metrics, reference) -> scalar, got {loss!r}")
-    p0 = _resolve_params0(scenario, params0)
+    refs, multi = _resolve_references(scenario, reference, metrics)
+    p0 = _resolve_params0(scenario, params0, len(refs) if multi else None)
     b = _resolve_bounds(scenario, free, bounds)
-    ref = _resolve_reference(scenario, reference, metrics)
+    ref = refs[0]
     if not callable(loss):
-        zero = [k for k, v in ref.items() if v == 0.0]
+        zero = [k for r in refs for k, v in r.items() if v == 0.0]
         if zero:
             raise ParamError(f"reference value of {zero[0]} is 0; the relative loss {loss!r} needs nonzero values")
     if optimizer is None:
@@ -439,7 +519,8 @@ def _problem(scenario, params0, free, loss, reference, metrics, bounds, starts, 
     keys = tuple(ref)
     names = _loss_metric_names(metric_keys(scenario), keys, bool(smooth))
     return _Problem(scenario, free, b, p0, ref, keys, names, loss, optimizer, st, batch,
-                    None if gauss_newton is None else float(gauss_newton), bool(smooth))
+                    None if gauss_newton is None else float(gauss_newton), bool(smooth), transform,
+                    refs if multi else None)
 
 
 def _setup(pr: _Problem):
@@ -451,15 +532,24 @@ def _setup(pr: _Problem):
     dtype = jnp.asarray(pr.params0.butt_mass).dtype
     z0 = jnp.asarray(z0, dtype)
     state0 = jax.vmap(pr.optimizer.init)(z0)
-    shared = (pr.params0, jnp.asarray(lo, dtype), jnp.asarray(hi, dtype),
-              jnp.asarray([pr.reference[k] for k in pr.ref_keys], dtype))
+    shared = (pr.params0, jnp.asarray(lo, dtype), jnp.asarray(hi, dtype), jnp.asarray(pr.ref_array(), dtype))
     key = (pr.scenario, pr.free, len(pr.starts), pr.ref_keys, pr.loss_names, pr.loss, pr.optimizer, pr.batch,
-           pr.gauss_newton)
+           pr.gauss_newton, pr.transform, pr.multi)
     args = (z0, state0, *shared, jnp.asarray(0.0, dtype), jnp.asarray(1.0, dtype))
     builder = functools.partial(_build_update, pr.scenario, pr.free, len(pr.starts), pr.ref_keys, pr.loss_names,
-                                pr.loss, pr.optimizer, pr.batch, pr.gauss_newton)
+                                pr.loss, pr.optimizer, pr.batch, pr.gauss_newton, pr.transform, pr.multi)
     fn, compile_s = _compiled_update(key, args, builder)
     return fn, compile_s, z0, state0, shared, dtype
+
+
+def fitted_params(params0: P.Params, values: Mapping[str, float], damage_width: float, transform=None,
+                  multi: bool = False) -> P.Params:
+    """``params0`` with the fitted ``values`` (free name -> SI value) and ``damage_width``, through
+    ``transform`` when given; with ``multi`` every case of the batched ``params0`` (as :func:`calibrate`)."""
+    free = tuple(values)
+    x = jnp.asarray([values[n] for n in free], jnp.asarray(params0.butt_mass).dtype)
+    one = functools.partial(_apply_free, free=free, x=x, transform=transform, width=damage_width)
+    return jax.vmap(lambda b: one(b))(params0) if multi else one(params0)
 
 
 class LossEval(NamedTuple):
@@ -475,7 +565,7 @@ class LossEval(NamedTuple):
 def loss_and_grad(scenario: Scenario, params0=None, *, free: Sequence[str], reference, at, loss="mean_relerr",
                   metrics: Sequence[str] | None = None, bounds: Mapping | None = None,
                   damage_width: float | None = None, optimizer=None, batch: str = "map",
-                  gauss_newton: float | None = None, smooth: bool = True) -> LossEval:
+                  gauss_newton: float | None = None, smooth: bool = True, transform=None) -> LossEval:
     """The calibration loss, its gradient and the model metrics at given points, with the step
     :func:`calibrate` compiles.
 
@@ -486,20 +576,28 @@ def loss_and_grad(scenario: Scenario, params0=None, *, free: Sequence[str], refe
     check before a calibration.  ``damage_width`` defaults to
     ``params0.damage_width`` (the sharp temperature).
 
+    With several reference rows (multi-case, see :func:`calibrate`) ``metrics`` holds ``(nstart, ncase)``
+    arrays and ``metrics_jac`` is ``(nstart, ncase, nmetric, nfree)``.
+
     Returns:
       A :class:`LossEval`; ``grad`` is the chain rule of ``grad_z`` through the reparametrisation.
     """
     pr = _problem(scenario, params0, free, loss, reference, metrics, bounds, at, optimizer, batch, gauss_newton,
-                  smooth)
+                  smooth, transform)
     fn, _, z0, state0, shared, dtype = _setup(pr)
-    width = float(pr.params0.damage_width) if damage_width is None else float(damage_width)
+    width = _first(pr.params0.damage_width) if damage_width is None else float(damage_width)
     _, _, val, gz, mvec, jm = fn(z0, state0, *shared, jnp.asarray(width, dtype), jnp.asarray(1.0, dtype))
     val, gz, z, mvec, jm = (np.asarray(a, float) for a in results.to_host((val, gz, z0, mvec, jm)))
     lo, hi = (np.array([pr.bounds[n][i] for n in pr.free]) for i in (0, 1))
     s = 1.0 / (1.0 + np.exp(-z))
     dxdz = (hi - lo) * s * (1.0 - s)
-    return LossEval(val, gz / dxdz, gz, {n: mvec[:, k] for k, n in enumerate(pr.loss_names)},
-                    jm / dxdz[:, None, :])
+    jx = jm / dxdz[:, None, :]
+    if pr.multi:
+        nm = len(pr.loss_names)
+        mvec = mvec.reshape(len(mvec), -1, nm)
+        return LossEval(val, gz / dxdz, gz, {n: mvec[..., k] for k, n in enumerate(pr.loss_names)},
+                        jx.reshape(len(jx), -1, nm, jx.shape[-1]))
+    return LossEval(val, gz / dxdz, gz, {n: mvec[:, k] for k, n in enumerate(pr.loss_names)}, jx)
 
 
 def calibrate(scenario: Scenario, params0=None, *, free: Sequence[str], reference,
@@ -507,7 +605,7 @@ def calibrate(scenario: Scenario, params0=None, *, free: Sequence[str], referenc
               bounds: Mapping | None = None, metrics: Sequence[str] | None = None,
               damage_width: tuple = (DEFAULT_WIDE_DAMAGE_WIDTH, None), gauss_newton: float | None = None,
               smooth: bool = True, batch: str = "map", verbose: bool = True,
-              print_every: int | None = None) -> CalibrationResult:
+              print_every: int | None = None, transform: Callable | None = None) -> CalibrationResult:
     r"""Fit free ``Params`` leaves to reference injury metrics by forward-mode gradient descent.
 
     Each free parameter :math:`x_j` with bounds :math:`[l_j, h_j]` is optimised in logit
@@ -579,6 +677,18 @@ def calibrate(scenario: Scenario, params0=None, *, free: Sequence[str], referenc
         fuses the kinematic chain into loop fusions that recompute it per output element.
       verbose: print a progress line every ``print_every`` steps (default ``steps // 10``).
       print_every: see ``verbose``.
+      transform: None, or ``transform(params, values) -> Params``, traced in JAX, applied after the free
+        Params fields are set; ``values`` maps every free name to its (traced) value.  With a transform,
+        ``free`` may name parameters that are not Params fields (for example the force and deflection
+        scales of a characteristic that the transform builds into a curve leaf); such a name needs
+        ``bounds`` and an array of ``starts``.  Pass the same function object again to reuse the compile.
+
+    Several cases (multi-case calibration): ``reference`` a DataFrame, or a list of dicts/Series, one row
+    per case with the same metric names, and ``params0`` a Params batched over the cases (leading axis,
+    e.g. ``params.stack``).  The free values are shared by all cases, the cases run one after another in
+    each step, and the loss is over every (case, metric) residual: one parameter set fitted to several
+    configurations (for example one bumper characteristic to two bumper heights).  ``metrics`` of the
+    result then holds ``(ncase,)`` arrays and ``params`` the batched fitted Params.
 
     Returns:
       A :class:`CalibrationResult`: fitted ``params`` and ``values``, ``loss_history``,
@@ -587,7 +697,9 @@ def calibrate(scenario: Scenario, params0=None, *, free: Sequence[str], referenc
     Raises:
       ParamError: an unknown or curve free name, bounds outside ``RANGES``, an empty or unknown
         reference metric, a start outside its bounds, ``steps < 1``, a bad ``damage_width``,
-        ``loss``, ``optimizer``, ``batch`` or ``gauss_newton``.
+        ``loss``, ``optimizer``, ``batch``, ``gauss_newton`` or ``transform``; a transform parameter
+        without bounds or start values; reference rows with different metrics, or a ``params0``
+        not batched over them.
       FloatingPointError: the final loss of every start is not finite.
 
     Example:
@@ -612,12 +724,12 @@ def calibrate(scenario: Scenario, params0=None, *, free: Sequence[str], referenc
         raise ParamError(f"steps must be an integer >= 1, got {steps!r}")
     steps = int(steps)
     pr = _problem(scenario, params0, free, loss, reference, metrics, bounds, starts, optimizer, batch, gauss_newton,
-                  smooth)
+                  smooth, transform)
     try:
         wide, sharp = damage_width
     except (TypeError, ValueError):
         raise ParamError(f"damage_width must be a pair (wide, sharp or None), got {damage_width!r}") from None
-    sharp = float(pr.params0.damage_width) if sharp is None else float(sharp)
+    sharp = _first(pr.params0.damage_width) if sharp is None else float(sharp)
     wide = float(wide)
     lo_w, hi_w = P.RANGES["damage_width"][:2]
     if not (lo_w <= sharp <= wide <= hi_w):
@@ -660,15 +772,17 @@ def calibrate(scenario: Scenario, params0=None, *, free: Sequence[str], referenc
         raise FloatingPointError("calibration diverged: the final loss of every start is not finite")
     best = int(np.nanargmin(np.where(np.isfinite(final_losses), final_losses, np.nan)))
     values = {n: float(final_values[best, j]) for j, n in enumerate(pr.free)}
-    fitted = pr.params0.replace(damage_width=sharp, **values)
+    fitted = fitted_params(pr.params0, values, sharp, pr.transform, pr.multi)
+    fm = final_m[best].reshape(-1, len(pr.loss_names))
+    fitted_metrics = {n: (fm[:, k].copy() if pr.multi else float(fm[0, k])) for k, n in enumerate(pr.loss_names)}
     res = CalibrationResult(
         params=fitted, values=values, loss=float(final_losses[best]),
         loss_history=losses[:, best].copy(), grad_norm_history=gnorms[:, best].copy(), free=pr.free,
         bounds=dict(pr.bounds), start_values=np.asarray(pr.starts, float), final_values=final_values,
         final_losses=final_losses, best_start=best, loss_history_all=losses, grad_norm_history_all=gnorms,
-        values_history=xs, damage_width_history=widths, reference=dict(pr.reference),
-        loss_metrics=dict(zip(pr.ref_keys, pr.loss_names)),
-        metrics={n: float(final_m[best, k]) for k, n in enumerate(pr.loss_names)},
+        values_history=xs, damage_width_history=widths,
+        reference=[dict(r) for r in pr.references] if pr.multi else dict(pr.reference),
+        loss_metrics=dict(zip(pr.ref_keys, pr.loss_names)), metrics=fitted_metrics,
         n_simulations=(steps + 1) * nstart, compile_s=compile_s, wall_s=time.perf_counter() - t_start)
     if verbose:
         fit = ", ".join(f"{k}={v:.5g}" for k, v in values.items())

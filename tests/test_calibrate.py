@@ -156,6 +156,14 @@ REF_OK = {"soft_femur_up_moment": 500.0}
     (dict(steps=0), r"steps must be an integer >= 1"),
     (dict(loss="l2"), r"loss must be one of"),
     (dict(optimizer="adam"), r"optax.GradientTransformation"),
+    (dict(free=["log_k"]), r"unknown free parameter 'log_k'.*other names need a transform"),
+    (dict(free=["log_k"], transform=lambda p, v: p), r"bounds must be given for 'log_k'"),
+    (dict(free=["log_k"], transform=lambda p, v: p, bounds={"log_k": (-1.0, 1.0)}),
+     r"starts must be an array \(nstart, 1\).*'log_k' is a parameter of the transform"),
+    (dict(transform="exp"), r"transform must be None or a callable"),
+    (dict(reference=[]), r"reference has no rows"),
+    (dict(reference=[REF_OK, {"femur_mid_moment": 1.0}]), r"reference row 1 has the metrics femur_mid_moment"),
+    (dict(reference=[REF_OK, REF_OK]), r"params0 must be batched over the 2 reference rows"),
 ])
 def test_bad_input_raises_param_error(kwargs, match):
     args = dict(free=["butt_mass"], reference=REF_OK, steps=3, verbose=False)
