@@ -449,7 +449,7 @@ class Limb:
     foot_point_radius: float
 
 
-BODIES = ("limb", "full", "kajzer")
+BODIES = ("limb", "full", "kajzer", "standing")
 IMPACT_SIDES = ("lateral", "medial")
 
 
@@ -466,7 +466,9 @@ def build(anthropometry: str = "us50m", ligament_set: str = "wittek2000", ankle_
       frontend: key of ``constants.FRONTENDS``; only sets the drawn geometry (the force laws
         take heights from ``Params``).
       timestep: integrator step (s).
-      body: ``"limb"`` (the struck leg, free, with the buttock mass at the hip), ``"full"``
+      body: ``"limb"`` (the struck leg, free, with the buttock mass at the hip), ``"standing"`` (the same
+        limb, its buttock sphere, the specimen's pelvis part and concentrated mass, also a contact body of the
+        front-end parts and of the hood top behind the BLE: the Bunketorp rig of seed 000), ``"full"``
         (pelvis, torso with lumped arms, head, and both legs built from the same limb model; the
         struck left leg straight, the right leg forward in walking stance) or ``"kajzer"`` (the
         rigs of seed 002 Fig. 1: the leg hangs from a fixed torso by a ball-jointed hip, two
@@ -493,6 +495,7 @@ def build(anthropometry: str = "us50m", ligament_set: str = "wittek2000", ankle_
     lig = anatomy.ligament_geometry(an, ligament_set)
     full = body == "full"
     rig = body == "kajzer"
+    standing = body == "standing"
 
     hip_sep = float(C.HIP_JOINT_SEPARATION) * an.stature / C.US50M.stature
     if rig:
@@ -551,7 +554,7 @@ def build(anthropometry: str = "us50m", ligament_set: str = "wittek2000", ankle_
         x = -sb - r
         veh_geoms += (f'<geom name="{part}" type="capsule" fromto="{x:.6g} -0.4 {h:.6g} {x:.6g} 0.4 {h:.6g}" '
                       f'size="{r}" contype="0" conaffinity="0" rgba="0.3 0.3 0.35 1"/>')
-    if full:  # the bonnet top behind the BLE, drawn (its contact is a force law in JAX)
+    if full or standing:  # the bonnet top behind the BLE, drawn (its contact is a force law in JAX)
         zb = fe.ble_height + fe.ble_radius
         xb = -fe.ble_setback - fe.ble_radius
         veh_geoms += (f'<geom name="bonnet" type="box" pos="{xb - 0.6:.6g} 0 {zb - 0.01:.6g}" size="0.6 0.6 0.01" '
@@ -604,6 +607,12 @@ def build(anthropometry: str = "us50m", ligament_set: str = "wittek2000", ankle_
         bonnet = [(bid("pelvis"), (-hb + pr, 0, udata["z_pel"]), pr), (bid("pelvis"), (hb - pr, 0, udata["z_pel"]), pr),
                   (bid("torso"), (0, 0, tr), tr), (bid("torso"), (0, 0, udata["torso_len"] - tr), tr),
                   (bid("head"), (0, 0, udata["z_head"]), float(C.HEAD_RADIUS))]
+    if standing:   # the buttock sphere (a capsule of zero length) on the front-end and on the hood top
+        c_body += [np.array([bid("buttock")])]
+        c_a += [np.zeros((1, 3))]
+        c_b += [np.zeros((1, 3))]
+        c_r += [np.array([BUTTOCK_RADIUS])]
+        bonnet = [(bid("buttock"), (0.0, 0.0, 0.0), BUTTOCK_RADIUS)]
     rig_fields = {}
     if rig:
         rig_fields = _rig_fields(mj, an, L0, ldata)

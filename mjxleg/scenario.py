@@ -14,7 +14,8 @@ from . import model as model_lib
 from .errors import ParamError
 
 SETUPS = ("isolated", "standing", "full_body", "kajzer")
-SETUP_BODY = {"full_body": "full", "kajzer": "kajzer"}  # setup -> model.build body (default "limb")
+SETUP_BODY = {"full_body": "full", "kajzer": "kajzer", "standing": "standing"}  # setup -> model.build body
+# (default "limb")
 RIG_CHANNELS = ("rig_shear", "rig_bending", "support_force", "plate_x", "impactor_force")
 CHANNELS = {
     "part_force": "contact force magnitude per front-end part (bumper, ble, lbs) [N]",
@@ -47,7 +48,8 @@ class Scenario:
     Attributes:
       anthropometry: ``"us50m"`` or ``"cn50m"`` (``constants.ANTHROPOMETRIES``).
       setup: ``"isolated"`` (seed 004: limb + buttock launched at the fixed front-end, no ground)
-        or ``"standing"`` (vehicle moving, limb standing on the ground with friction and gravity), or
+        or ``"standing"`` (vehicle moving, limb standing on the ground with friction and gravity, its
+        buttock sphere struck by the front-end and caught by the hood top behind the BLE), or
         ``"full_body"`` (issue 5: the pedestrian, struck leg straight on the ground, the other leg
         forward, upper body; ``butt_mass`` is unused), or ``"kajzer"`` (issue 4, seed 002 Fig. 1: the
         leg hangs from a fixed torso, two femur support screws, a 6.25 kg impactor; ``bumper_*`` is
