@@ -10,17 +10,20 @@ Here the rig is ``Scenario(setup="standing")`` (the limb stands on the ground wi
 gravity, the buttock mass ``butt_mass`` at the hip is the concentrated body mass, the vehicle of
 ``vehicle_mass`` moves at ``speed``): the bumper is the front-end's bumper part, the hood edge its
 BLE part, and the lower bumper stiffener is switched off (zero force, parked behind the bumper).
-The standing limb has no hood-top contact (``rollout`` gives the bonnet top to the full body
-only); see the study ``bunketorp1983``.
+The buttock sphere (radius ``constants.BUTTOCK_SPHERE_RADIUS`` at the hip) stands for the specimen's
+pelvis part and body mass: the hood edge strikes it, and the hood top behind the hood edge (the
+bonnet-top contact of ``rollout.bonnet_contact``) catches it (``model.build(body="standing")``).
 
 Soft tissue (seed 000, Fig. 6): a 10 mm compliant layer on the leg is combined in series with each
-bumper characteristic, and a 30 mm layer on the thigh with the hood-edge characteristic
-(:func:`series`).  Every configuration's Params differ only in leaves (``bumper_height``,
-``bumper_curve``, ``bumper_stiffness_scale``), so the four run as one batch of one compiled rollout.
+bumper structure's characteristic (:func:`characteristic`, :func:`series_curve`), and a 30 mm layer on
+the thigh with the hood-edge characteristic (:func:`series`).  Every configuration's Params differ only
+in leaves (``bumper_height``, ``bumper_curve``), so the four run as one batch of one compiled rollout.
 
-The bumper characteristics are calibrated by :func:`calibrate_bumper` (``mjxleg.calibrate``) to the
-test-mean peak bumper forces of seed 000 Table 3; their fitted force scales are recorded in
-``assets/seed000_bunketorp_fit.csv`` (:func:`fitted_scales`).
+The bumper structures are calibrated by :func:`calibrate_bumper` (``mjxleg.calibrate``, through
+:func:`calibration_transform`) to the test-mean peak bumper forces of seed 000 Table 3: a force scale
+for each type, and for the less-rigid bumper, fitted to both of its configurations (450 and 325 mm),
+also a stroke (deflection) scale.  The fit is recorded in ``assets/seed000_bunketorp_fit.csv``
+(:func:`fitted_characteristics`).
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Mapping, Sequence
 
+import jax.numpy as jnp
 import numpy as np
 import pandas as pd
 
@@ -52,7 +56,14 @@ BUMPER_TYPES = ("rigid", "less-rigid", "soft")
 NO_PART_CURVE = ((0.0, 1.0), (0.0, 0.0))
 NO_PART_SETBACK = P.RANGES["lbs_setback"][1]
 BOTTOM_POINT_FRACTION = 0.1  # tissue_curve's last point: 10 % of the thickness past bottoming (a definition)
-SCALE_BOUNDS = (0.01, 10.0)  # searched range of the bumper force scale (bumper_stiffness_scale)
+# The fitted parameters of a bumper structure (calibration_transform): its force scale and its stroke
+# (deflection) scale, and the ranges searched (definitions: a decade of force either way of the start
+# curves and up to 5x their stroke; the stroke only where two configurations constrain it, FIT_FREE).
+FORCE_SCALE = "bumper_force_scale"
+STROKE_SCALE = "bumper_stroke_scale"
+FIT_BOUNDS = MappingProxyType({FORCE_SCALE: (0.01, 10.0), STROKE_SCALE: (0.2, 5.0)})
+SERIES_POINT_STEP = 1e-6  # m, series_curve: point i is moved i x 1 um so penetrations increase strictly (a definition)
+SERIES_END_FRACTION = 0.1  # series_curve's last point: 10 % above the largest breakpoint force (a definition)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -76,10 +87,14 @@ CONFIGURATIONS = MappingProxyType({c.name: c for c in (
     Configuration("less-rigid-lower", "less-rigid", float(C.BUNKETORP_BUMPER_HEIGHT_LOWER),
                   float(C.BUNKETORP_HOOD_EDGE_HEIGHT), "Less rigid-lower"),
 )})
-# Which configuration each bumper type is fitted to.  The less-rigid characteristic is shared: it is
-# fitted to less-rigid-high and *predicts* less-rigid-lower (mjxleg.calibrate fits one rollout).
-CALIBRATION_CONFIGURATION = MappingProxyType({"rigid": "rigid-high", "less-rigid": "less-rigid-high",
-                                              "soft": "soft-high"})
+# Which configurations each bumper type is fitted to, and its free parameters.  The less-rigid bumper is in
+# two configurations (450 and 325 mm): its force and stroke scales are fitted to both Table-3 test means at
+# once (a multi-case mjxleg.calibrate); the rigid and soft bumpers have one configuration and one free scale.
+CALIBRATION_CONFIGURATION = MappingProxyType({"rigid": ("rigid-high",),
+                                              "less-rigid": ("less-rigid-high", "less-rigid-lower"),
+                                              "soft": ("soft-high",)})
+FIT_FREE = MappingProxyType({"rigid": (FORCE_SCALE,), "less-rigid": (FORCE_SCALE, STROKE_SCALE),
+                             "soft": (FORCE_SCALE,)})
 
 
 def configuration(name: str) -> Configuration:
@@ -211,9 +226,45 @@ def thigh_tissue_curve() -> np.ndarray:
     return tissue_curve(float(C.BUNKETORP_THIGH_TISSUE_STIFFNESS), float(C.BUNKETORP_THIGH_TISSUE_THICKNESS))
 
 
-def _raw_bumper_leg_curve(bumper_type: str) -> np.ndarray:
-    return series(C.BUNKETORP_BUMPER_CURVES[_check_type(bumper_type)], leg_tissue_curve(),
-                  names=(f"BUNKETORP_BUMPER_CURVES[{bumper_type}]", "leg tissue"))
+def _jnp_deflection(curve, force):
+    """:func:`_deflection` in JAX (traceable): the penetration of ``curve`` at ``force``."""
+    x, y = curve[0], curve[1]
+    slope = (y[-1] - y[-2]) / (x[-1] - x[-2])
+    return jnp.where(force > y[-1], x[-1] + (force - y[-1]) / slope, jnp.interp(force, y, x))
+
+
+def series_curve(curve_a, curve_b) -> jnp.ndarray:
+    """:func:`series` in JAX, traceable and differentiable in both curves (for the calibration), on a fixed
+    number of points: ``n_a + n_b`` (the ``n_a + n_b - 1`` breakpoint forces of both curves, sorted, and one
+    point ``SERIES_END_FRACTION`` above the largest, so the last segment carries the combined extrapolation
+    slope).  Where both curves share a breakpoint force, point ``i`` is moved ``i * SERIES_POINT_STEP`` so the
+    penetrations increase strictly (at most a few micrometres).  No validation: the curves must be valid for
+    :func:`series` (strictly increasing forces); ``tests/test_bunketorp.py`` checks it against :func:`series`."""
+    a, b = jnp.asarray(curve_a), jnp.asarray(curve_b)
+    force = jnp.sort(jnp.concatenate([a[1], b[1, 1:]]))
+    force = jnp.concatenate([force, force[-1:] * (1.0 + SERIES_END_FRACTION)])
+    pen = _jnp_deflection(a, force) + _jnp_deflection(b, force)
+    return jnp.stack([pen + SERIES_POINT_STEP * jnp.arange(force.shape[0], dtype=pen.dtype), force])
+
+
+STRUCTURE_POINTS = max(len(c[0]) for c in C.BUNKETORP_BUMPER_CURVES.values())
+TISSUE_POINTS = 3   # tissue_curve
+
+
+def structure_curve(bumper_type: str) -> np.ndarray:
+    """The start characteristic of bumper ``bumper_type``'s structure alone (``constants.BUNKETORP_BUMPER_CURVES``),
+    on ``STRUCTURE_POINTS`` points (so the three types batch)."""
+    return pad_curve(C.BUNKETORP_BUMPER_CURVES[_check_type(bumper_type)], STRUCTURE_POINTS,
+                     f"BUNKETORP_BUMPER_CURVES[{bumper_type}]")
+
+
+def characteristic(structure, force_scale=1.0, stroke_scale=1.0) -> jnp.ndarray:
+    """The bumper-leg characteristic of seed 000 Fig. 6: the bumper structure's curve with its forces scaled by
+    ``force_scale`` and its penetrations by ``stroke_scale``, in series with the 10 mm leg-tissue layer
+    (:func:`series_curve`; traceable, so the scales can be fitted by gradient).  ``(2, CURVE_POINTS)``."""
+    s = jnp.asarray(structure)
+    scaled = jnp.stack([s[0] * stroke_scale, s[1] * force_scale])
+    return series_curve(scaled, jnp.asarray(leg_tissue_curve(), scaled.dtype))
 
 
 def _raw_hood_edge_thigh_curve() -> np.ndarray:
@@ -222,13 +273,28 @@ def _raw_hood_edge_thigh_curve() -> np.ndarray:
 
 
 # the rollout stacks the three part curves, and a batch stacks the configurations: one length for all
-CURVE_POINTS = max([_raw_bumper_leg_curve(t).shape[1] for t in BUMPER_TYPES]
-                   + [_raw_hood_edge_thigh_curve().shape[1], len(NO_PART_CURVE[0])])
+CURVE_POINTS = STRUCTURE_POINTS + TISSUE_POINTS
+if _raw_hood_edge_thigh_curve().shape[1] > CURVE_POINTS:   # pragma: no cover - a guard on the constants
+    raise ValueError("the hood-edge + thigh characteristic has more points than CURVE_POINTS")
 
 
-def bumper_leg_curve(bumper_type: str) -> np.ndarray:
-    """Bumper ``bumper_type`` in series with the 10 mm leg layer, on ``CURVE_POINTS`` points."""
-    return pad_curve(_raw_bumper_leg_curve(bumper_type), CURVE_POINTS)
+def bumper_leg_curve(bumper_type: str, force_scale: float = 1.0, stroke_scale: float = 1.0) -> np.ndarray:
+    """Bumper ``bumper_type`` (its structure scaled, :func:`characteristic`) in series with the 10 mm leg layer,
+    on ``CURVE_POINTS`` points, float64."""
+    f = _check_fit_value(FORCE_SCALE, force_scale)
+    s = _check_fit_value(STROKE_SCALE, stroke_scale)
+    return np.asarray(characteristic(structure_curve(bumper_type), f, s), float)
+
+
+def _check_fit_value(name: str, value) -> float:
+    lo, hi = FIT_BOUNDS[name]
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParamError(f"{name} must be a number in [{lo:g}, {hi:g}], got {value!r}") from None
+    if not (math.isfinite(v) and lo <= v <= hi):
+        raise ParamError(f"{name} = {v:g} is out of range; allowed range [{lo:g}, {hi:g}]")
+    return v
 
 
 def hood_edge_thigh_curve() -> np.ndarray:
@@ -274,48 +340,54 @@ def base_params(**overrides) -> P.Params:
     return p.replace(**overrides) if overrides else p
 
 
-def _check_scale(scale, name: str = "bumper_stiffness_scale") -> float:
-    lo, hi, unit, _ = P.RANGES["bumper_stiffness_scale"]
-    try:
-        v = float(scale)
-    except (TypeError, ValueError):
-        raise ParamError(f"{name} must be a number in [{lo:g}, {hi:g}], got {scale!r}") from None
-    if not (math.isfinite(v) and lo <= v <= hi):
-        raise ParamError(f"{name} = {scale!r} is out of range; allowed range [{lo:g}, {hi:g}]")
-    return v
+Fit = Mapping[str, Mapping[str, float]]   # bumper_type -> {FORCE_SCALE: f, STROKE_SCALE: s} (missing: 1)
 
 
-def configuration_params(name: str, bumper_stiffness_scale: float = 1.0, **overrides) -> P.Params:
-    """Validated Params of configuration ``name`` with the bumper force scaled by ``bumper_stiffness_scale``.
+def _fit_of(fit: Fit | None, bumper_type: str) -> tuple[float, float]:
+    """(force scale, stroke scale) of ``bumper_type`` in ``fit`` (1 where absent), checked."""
+    if fit is None:
+        return 1.0, 1.0
+    if not isinstance(fit, Mapping):
+        raise ParamError(f"fit must be a mapping bumper_type -> {{{FORCE_SCALE!r}: f, {STROKE_SCALE!r}: s}}, "
+                         f"got {fit!r}")
+    unknown = [k for k in fit if k not in BUMPER_TYPES]
+    if unknown:
+        raise ParamError(f"fit: unknown bumper type {unknown[0]!r}; known: {', '.join(BUMPER_TYPES)}")
+    row = fit.get(bumper_type, {})
+    bad = [k for k in row if k not in FIT_BOUNDS]
+    if bad:
+        raise ParamError(f"fit[{bumper_type!r}]: unknown parameter {bad[0]!r}; known: {', '.join(FIT_BOUNDS)}")
+    return (_check_fit_value(FORCE_SCALE, row.get(FORCE_SCALE, 1.0)),
+            _check_fit_value(STROKE_SCALE, row.get(STROKE_SCALE, 1.0)))
+
+
+def configuration_params(name: str, force_scale: float = 1.0, stroke_scale: float = 1.0, **overrides) -> P.Params:
+    """Validated Params of configuration ``name``, its bumper structure scaled by ``force_scale`` (forces) and
+    ``stroke_scale`` (penetrations) before the leg tissue is put in series (:func:`bumper_leg_curve`).
 
     Raises:
       ParamError: an unknown configuration, a scale or an override out of range (naming the field).
     """
     c = configuration(name)
-    s = _check_scale(bumper_stiffness_scale)
     p = base_params(bumper_height=c.bumper_height, ble_height=c.hood_edge_height,
-                    bumper_curve=bumper_leg_curve(c.bumper_type), bumper_stiffness_scale=s)
+                    bumper_curve=bumper_leg_curve(c.bumper_type, force_scale, stroke_scale))
     if overrides:
         p = p.replace(**overrides)
     return P.validate(p, C.ANTHROPOMETRIES[ANTHROPOMETRY].hip_height)
 
 
-def batch_params(names: Sequence[str] = tuple(CONFIGURATIONS), scales: Mapping[str, float] | None = None,
-                 **overrides) -> P.Params:
-    """One batched Params, a row per configuration of ``names``, the bumper force of each type scaled by
-    ``scales[bumper_type]`` (default 1: the start characteristics)."""
-    scales = dict(scales or {})
-    unknown = [k for k in scales if k not in BUMPER_TYPES]
-    if unknown:
-        raise ParamError(f"scales: unknown bumper type {unknown[0]!r}; known: {', '.join(BUMPER_TYPES)}")
+def batch_params(names: Sequence[str] = tuple(CONFIGURATIONS), fit: Fit | None = None, **overrides) -> P.Params:
+    """One batched Params, a row per configuration of ``names``, each bumper with the scales of
+    ``fit[bumper_type]`` (default 1: the start characteristics)."""
     if isinstance(names, str) or not len(names):
         raise ParamError(f"names must be a non-empty sequence of configurations ({', '.join(CONFIGURATIONS)}), "
                          f"got {names!r}")
-    rows = [configuration_params(n, scales.get(configuration(n).bumper_type, 1.0), **overrides) for n in names]
+    _fit_of(fit, BUMPER_TYPES[0])   # check the whole mapping once
+    rows = [configuration_params(n, *_fit_of(fit, configuration(n).bumper_type), **overrides) for n in names]
     return P.stack(rows)
 
 
-def simulate(sc: Scenario, names: Sequence[str] = tuple(CONFIGURATIONS), scales: Mapping[str, float] | None = None,
+def simulate(sc: Scenario, names: Sequence[str] = tuple(CONFIGURATIONS), fit: Fit | None = None,
              **overrides) -> tuple[pd.DataFrame, pd.DataFrame | None]:
     """Run the configurations ``names`` as one batch of one compiled rollout (``rollout.compiled_rollout``).
 
@@ -329,7 +401,7 @@ def simulate(sc: Scenario, names: Sequence[str] = tuple(CONFIGURATIONS), scales:
     from . import results, rollout
 
     names = tuple(names)
-    pb = batch_params(names, scales, **overrides)
+    pb = batch_params(names, fit, **overrides)
     metrics, recs = rollout.compiled_rollout(sc)(pb)
     df = results.rows(pb, metrics)
     df.insert(0, "configuration", list(names))
@@ -337,17 +409,11 @@ def simulate(sc: Scenario, names: Sequence[str] = tuple(CONFIGURATIONS), scales:
     return df, hist
 
 
-def grid(names: Sequence[str] = tuple(CONFIGURATIONS), scales: Mapping[str, float] | None = None) -> pd.DataFrame:
+def grid(names: Sequence[str] = tuple(CONFIGURATIONS)) -> pd.DataFrame:
     """The scalar leaves that differ between configurations (SI), a row per configuration: the
     ``mjxleg.sweep`` grid for a base whose bumper curve is that row's (see :class:`PlanBase`)."""
-    scales = dict(scales or {})
-    rows = []
-    for n in names:
-        c = configuration(n)
-        rows.append({"bumper_height": c.bumper_height, "ble_height": c.hood_edge_height,
-                     "bumper_stiffness_scale": _check_scale(scales.get(c.bumper_type, 1.0),
-                                                            f"scales[{c.bumper_type!r}]")})
-    return pd.DataFrame(rows)
+    return pd.DataFrame([{"bumper_height": configuration(n).bumper_height,
+                          "ble_height": configuration(n).hood_edge_height} for n in names])
 
 
 @dataclasses.dataclass(frozen=True)
@@ -355,18 +421,27 @@ class PlanBase:
     """The base of a render plan whose variants differ in a curve leaf.
 
     ``mjxleg render`` applies each plan row with ``base.replace(**row)``; plan rows hold scalars only, so
-    the row's ``configuration_index`` (a column of the plan) picks the configuration whose bumper curve
-    the returned :class:`mjxleg.Params` carries.
+    the row's ``configuration_index`` (a column of the plan) picks the configuration whose bumper curve,
+    with the scales of ``fit``, the returned :class:`mjxleg.Params` carries.
     """
 
     names: tuple
+    fit: tuple = ()   # (bumper_type, ((name, value), ...)) pairs: a hashable Fit
 
     def replace(self, configuration_index: float = 0.0, **row) -> P.Params:
         i = int(round(float(configuration_index)))
         if not 0 <= i < len(self.names):
             raise ParamError(f"configuration_index must be an integer in [0, {len(self.names) - 1}], "
                              f"got {configuration_index!r}")
-        return configuration_params(self.names[i]).replace(**row)
+        fit = {t: dict(v) for t, v in self.fit}
+        return configuration_params(self.names[i], *_fit_of(fit, configuration(self.names[i]).bumper_type)
+                                    ).replace(**row)
+
+
+def plan_base(names: Sequence[str], fit: Fit | None = None) -> PlanBase:
+    """A :class:`PlanBase` of ``names`` with the bumper scales of ``fit``."""
+    _fit_of(fit, BUMPER_TYPES[0])
+    return PlanBase(tuple(names), tuple((t, tuple(sorted(dict(v).items()))) for t, v in (fit or {}).items()))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -408,69 +483,99 @@ def seed000_tests() -> pd.DataFrame:
 # ----------------------------------------------------------------------------------------------
 # Calibration of the bumper characteristics (mjxleg.calibrate) and its record
 # ----------------------------------------------------------------------------------------------
-# s: the primary bumper loading.  The bumper peaks of the fitted rig lie at 7.5 (rigid), 10 (soft) and 10 ms
-# (less rigid, first peak).  Later in the less-rigid impact the knee snaps (the femoral condyle rides over
-# the tibial eminence, ~18 ms), and a peak just before it is a jagged function of the bumper scale: there the
-# forward-mode derivative of the hard peak was -1.0e3 N against a secant of +1.0e4 N per unit scale (s = 0.35,
-# 30 ms window), which sends Gauss-Newton astray.  Up to 15 ms the tangents match central differences.
-CALIBRATION_DURATION = 0.015
-CALIBRATION_STEPS = 10
-CALIBRATION_STARTS = (0.1, 1.0)  # bumper force scales: the start characteristic and a tenth of it
+# s: the calibration rollouts.  With the start stroke the less-rigid impact has a second loading after the knee
+# snaps (the femoral condyle rides over the tibial eminence, ~18 ms), whose peak is a jagged function of the
+# scales (a forward-mode derivative of -1.0e3 N against a secant of +1.0e4 N per unit force scale was seen in
+# a 30 ms window); the fitted bumpers peak at 7-17 ms.  The window covers the primary loading of all four
+# configurations; the study reports the 50 ms peaks beside it.
+CALIBRATION_DURATION = 0.025
+CALIBRATION_STEPS = 12
+# Levenberg-Marquardt damping (calibrate's gauss_newton, x the mean eigenvalue of G).  For two peaks the force and
+# stroke scales of the less-rigid bumper are nearly collinear (both move both peaks; their ratio barely changes),
+# and calibrate.GAUSS_NEWTON_DAMPING (1e-4) let the step along the weak direction hit the 1-logit cap and
+# oscillate (seen: the loss went 0.013 -> 0.026 and cycled); 0.1 converged in 4 steps (0.0064).
+CALIBRATION_DAMPING = 0.1
+# start values (SI, FIT_FREE order): the start characteristic and a tenth of its force; for the less-rigid
+# bumper also a longer stroke (a spread of starts for a 2-parameter least-squares fit)
+CALIBRATION_STARTS = MappingProxyType({"rigid": ((0.1,), (1.0,)), "less-rigid": ((0.3, 1.0), (0.6, 2.5)),
+                                       "soft": ((0.1,), (1.0,))})
 
 
-def target_force(bumper_type: str) -> float:
-    """The Table-3 test-mean peak bumper force (N) that bumper ``bumper_type`` is fitted to."""
-    name = CALIBRATION_CONFIGURATION[_check_type(bumper_type)]
-    return 1e3 * float(seed000_table().set_index("configuration").loc[name, "peak_force_test_kN"])
+def target_forces(bumper_type: str) -> tuple[float, ...]:
+    """The Table-3 test-mean peak bumper forces (N) that bumper ``bumper_type`` is fitted to, in the order of
+    ``CALIBRATION_CONFIGURATION[bumper_type]``."""
+    tab = seed000_table().set_index("configuration")
+    return tuple(1e3 * float(tab.loc[n, "peak_force_test_kN"]) for n in CALIBRATION_CONFIGURATION[_check_type(
+        bumper_type)])
 
 
-def calibrate_bumper(bumper_type: str, *, steps: int = CALIBRATION_STEPS, starts=CALIBRATION_STARTS,
+def calibration_params(name: str) -> P.Params:
+    """The calibration base of configuration ``name``: its Params with the bumper *structure* curve
+    (:func:`structure_curve`) in ``bumper_curve``; :func:`calibration_transform` makes the characteristic."""
+    c = configuration(name)
+    return configuration_params(name).replace(bumper_curve=structure_curve(c.bumper_type))
+
+
+def calibration_transform(p: P.Params, values: Mapping) -> P.Params:
+    """``mjxleg.calibrate``'s transform: the bumper structure of ``p.bumper_curve`` (:func:`calibration_params`)
+    scaled by ``values[FORCE_SCALE]`` and ``values[STROKE_SCALE]`` (1 when not free) and put in series with the
+    leg tissue (:func:`characteristic`).  Traced; one function for every type, so the fits share compiles."""
+    return dataclasses.replace(p, bumper_curve=characteristic(p.bumper_curve, values[FORCE_SCALE],
+                                                             values.get(STROKE_SCALE, 1.0)))
+
+
+def calibrate_bumper(bumper_type: str, *, steps: int = CALIBRATION_STEPS, starts=None,
                      duration: float = CALIBRATION_DURATION, verbose: bool = False):
-    """Fit the force scale of bumper ``bumper_type`` (``bumper_stiffness_scale`` on the bumper + leg-tissue
-    characteristic) so the peak bumper force of ``CALIBRATION_CONFIGURATION[bumper_type]`` equals the
-    Table-3 test mean.
+    """Fit bumper ``bumper_type``'s structure scales (``FIT_FREE[bumper_type]``) so that the peak bumper forces of
+    its configurations (``CALIBRATION_CONFIGURATION[bumper_type]``) match the Table-3 test means.
 
-    The hard peak is fitted (``smooth=False``: the reference is a measured peak) by damped Gauss-Newton
-    from the ``starts`` in one compiled step; the three types share that compile (same scenario, free
-    name, number of starts and reference name).  No rupture is fitted, so the rupture mask is not
-    annealed: it stays at its sharp reporting width throughout (``damage_width=(sharp, sharp)``).
+    The hard peaks are fitted (``smooth=False``: the references are measured peaks) by Levenberg-Marquardt
+    (``CALIBRATION_DAMPING``) on
+    ``mse_rel`` from ``starts`` (default ``CALIBRATION_STARTS[bumper_type]``) in one compiled step, through
+    :func:`calibration_transform`; the less-rigid bumper is a multi-case calibration of its two configurations.
+    No rupture is fitted, so the rupture mask is not annealed (``damage_width=(sharp, sharp)``).
     Returns the :class:`mjxleg.calibrate.CalibrationResult`.
     """
-    from .calibrate import GAUSS_NEWTON_DAMPING, GAUSS_NEWTON_OPTIMIZER, calibrate
+    from .calibrate import GAUSS_NEWTON_OPTIMIZER, calibrate
 
-    name = CALIBRATION_CONFIGURATION[_check_type(bumper_type)]
-    p0 = configuration_params(name)
-    sharp = float(p0.damage_width)   # as calibrate reads it (float32), so wide == sharp exactly
-    return calibrate(scenario(duration=duration), p0, free=["bumper_stiffness_scale"],
-                     reference={"bumper_force": target_force(bumper_type)}, steps=steps,
-                     starts=np.asarray(starts, float).reshape(-1, 1),
-                     bounds={"bumper_stiffness_scale": SCALE_BOUNDS}, smooth=False, loss="mse_rel",
-                     optimizer=GAUSS_NEWTON_OPTIMIZER, gauss_newton=GAUSS_NEWTON_DAMPING,
-                     damage_width=(sharp, sharp), verbose=verbose,
-                     print_every=1 if verbose else None)
+    names = CALIBRATION_CONFIGURATION[_check_type(bumper_type)]
+    free = FIT_FREE[bumper_type]
+    targets = target_forces(bumper_type)
+    if len(names) == 1:
+        p0, reference = calibration_params(names[0]), {"bumper_force": targets[0]}
+    else:
+        p0, reference = P.stack([calibration_params(n) for n in names]), [{"bumper_force": t} for t in targets]
+    sharp = float(np.asarray(p0.damage_width).reshape(-1)[0])  # as calibrate reads it, so wide == sharp exactly
+    st = np.asarray(CALIBRATION_STARTS[bumper_type] if starts is None else starts, float).reshape(-1, len(free))
+    return calibrate(scenario(duration=duration), p0, free=list(free), reference=reference, steps=steps,
+                     starts=st, bounds={n: FIT_BOUNDS[n] for n in free}, smooth=False, loss="mse_rel",
+                     optimizer=GAUSS_NEWTON_OPTIMIZER, gauss_newton=CALIBRATION_DAMPING,
+                     damage_width=(sharp, sharp), verbose=verbose, print_every=1 if verbose else None,
+                     transform=calibration_transform)
 
 
-FIT_COLUMNS = ("bumper_type", "fitted_to", "target_peak_force_kN", "model_peak_force_kN", "bumper_stiffness_scale",
-               "start_scales", "start_fits", "final_loss", "steps", "n_simulations", "calibration_duration_ms",
-               "wall_s")
+FIT_COLUMNS = ("bumper_type", "fitted_to", "target_peak_force_kN", "model_peak_force_kN", FORCE_SCALE,
+               STROKE_SCALE, "free", "start_values", "final_loss", "steps", "n_simulations",
+               "calibration_duration_ms", "wall_s")
 
 
-def fitted_scales(path: str | Path | None = None) -> dict[str, float] | None:
-    """The fitted bumper force scales ``{bumper_type: scale}`` recorded in ``assets/seed000_bunketorp_fit.csv``
-    (written by ``mjxleg run bunketorp1983``, which puts the same file into its output as
-    ``fitted_characteristics.csv``; provenance in the file's header), or None when the file is absent."""
+def fitted_characteristics(path: str | Path | None = None) -> dict[str, dict[str, float]] | None:
+    """The fitted bumper scales ``{bumper_type: {FORCE_SCALE: f, STROKE_SCALE: s}}`` recorded in
+    ``assets/seed000_bunketorp_fit.csv`` (written by ``mjxleg run bunketorp1983``, which puts the same file into
+    its output as ``fitted_characteristics.csv``; provenance in the file's header), or None when the file is
+    absent.  A scale column that is missing counts as 1 (not fitted)."""
     f = Path(path) if path is not None else ASSET_DIR / FIT_FILE
     if not f.exists():
         return None
     df = pd.read_csv(f, comment="#")
     missing = [t for t in BUMPER_TYPES if t not in set(df["bumper_type"])]
     if missing:
-        raise ParamError(f"{f} has no fitted scale for bumper type {missing[0]!r}")
-    return {t: _check_scale(df.set_index("bumper_type").loc[t, "bumper_stiffness_scale"],
-                            f"{f.name}: bumper_stiffness_scale of {t!r}") for t in BUMPER_TYPES}
+        raise ParamError(f"{f} has no fitted scales for bumper type {missing[0]!r}")
+    df = df.set_index("bumper_type")
+    return {t: {n: _check_fit_value(n, df.loc[t, n] if n in df.columns else 1.0) for n in FIT_BOUNDS}
+            for t in BUMPER_TYPES}
 
 
-def fitted_curve(bumper_type: str, scale: float) -> np.ndarray:
-    """The fitted bumper + leg-tissue characteristic: ``bumper_leg_curve`` with its force scaled (SI)."""
-    c = bumper_leg_curve(bumper_type)
-    return np.stack([c[0], c[1] * _check_scale(scale)])
+def fitted_curve(bumper_type: str, fit: Fit | None) -> np.ndarray:
+    """The fitted bumper + leg-tissue characteristic of ``bumper_type`` (SI, ``CURVE_POINTS`` points)."""
+    return bumper_leg_curve(bumper_type, *_fit_of(fit, bumper_type))

@@ -131,6 +131,53 @@ def test_pad_curve_keeps_the_curve():
     assert _force_at(p, pen) == pytest.approx(_force_at(c, pen), rel=F32_REL, abs=1e-3)
 
 
+def test_series_curve_matches_series():
+    """series_curve (JAX, fixed n_a + n_b points, traceable) is the same characteristic as series (numpy, exact):
+    for every bumper structure with the leg tissue, and for the hand case above, the force through
+    forces.piecewise_linear at 0-400 mm (past every point) agrees within 0.2 % + 0.5 N (float32 and the
+    micrometre point offsets of series_curve on stiff segments; reference: series). A shared breakpoint force (both
+    curves at 1000 N) still gives strictly increasing penetrations."""
+    pen = np.linspace(0.0, 0.4, 161)
+    cases = [(C.BUNKETORP_BUMPER_CURVES[t], B.leg_tissue_curve()) for t in B.BUMPER_TYPES]
+    cases.append((((0.0, 0.010), (0.0, 1000.0)), ((0.0, 0.010, 0.020), (0.0, 500.0, 2500.0))))
+    for a, b in cases:
+        exact = B.series(a, b)
+        c = np.asarray(B.series_curve(np.asarray(a, np.float32), np.asarray(b, np.float32)), float)
+        assert c.shape == (2, len(a[0]) + len(b[0]))
+        assert np.all(np.diff(c[0]) > 0) and c[0, 0] == 0.0
+        assert _force_at(c, pen) == pytest.approx(_force_at(exact, pen), rel=2e-3, abs=0.5)
+    tie = np.asarray(B.series_curve(np.array([[0.0, 0.01], [0.0, 1000.0]]), np.array([[0.0, 0.02], [0.0, 1000.0]])))
+    assert np.all(np.diff(tie[0]) > 0)
+    # 100 and 50 N/mm in series: 33.3 N/mm; the point offsets (1-2 um) shift the force by <= 0.1 N at 15 mm
+    assert _force_at(tie, [0.015, 0.06]) == pytest.approx([500.0, 2000.0], rel=1e-3)
+
+
+def test_characteristic_scales_structure_before_the_tissue():
+    """characteristic(structure, f, s): the structure's forces x f and penetrations x s, then the 10 mm leg layer
+    in series (hand case against series of the scaled curve, 0.2 % + 0.5 N); f = s = 1 is bumper_leg_curve's
+    start characteristic; the scales are checked against FIT_BOUNDS (ParamError naming the field)."""
+    raw = np.asarray(C.BUNKETORP_BUMPER_CURVES["less-rigid"], float)
+    pen = np.linspace(0.0, 0.3, 121)
+    got = np.asarray(B.characteristic(B.structure_curve("less-rigid"), 0.5, 2.0), float)
+    want = B.series(np.stack([raw[0] * 2.0, raw[1] * 0.5]), B.leg_tissue_curve())
+    assert _force_at(got, pen) == pytest.approx(_force_at(want, pen), rel=2e-3, abs=0.5)
+    assert np.array_equal(B.bumper_leg_curve("less-rigid"), B.fitted_curve("less-rigid", None))
+    with pytest.raises(ParamError, match=r"bumper_stroke_scale = 9 is out of range; allowed range \[0.2, 5\]"):
+        B.bumper_leg_curve("soft", stroke_scale=9.0)
+
+
+def test_calibration_transform_builds_the_configuration_curve():
+    """calibration_transform on calibration_params (the structure curve in bumper_curve) gives exactly the
+    bumper_curve of configuration_params with the same scales (the fit and the study run the same characteristic;
+    float32, 1e-6 relative + 1e-9 m)."""
+    vals = {B.FORCE_SCALE: 0.4, B.STROKE_SCALE: 1.7}
+    p = B.calibration_transform(B.calibration_params("less-rigid-lower"), vals)
+    want = B.configuration_params("less-rigid-lower", 0.4, 1.7)
+    assert np.allclose(np.asarray(p.bumper_curve), np.asarray(want.bumper_curve), rtol=1e-6, atol=1e-9)
+    q = B.calibration_transform(B.calibration_params("rigid-high"), {B.FORCE_SCALE: 0.2})  # stroke not free: 1
+    assert np.allclose(np.asarray(q.bumper_curve), B.bumper_leg_curve("rigid", 0.2), rtol=1e-6, atol=1e-9)
+
+
 def test_rig_characteristics():
     """Every part curve of every configuration has CURVE_POINTS points (they batch); heights are seed 000 Table 2's
     (float32 leaves, 1e-7 m); the bumper + 10 mm leg layer and hood edge + 30 mm thigh layer are softer than either
@@ -154,6 +201,24 @@ def test_rig_characteristics():
                                                                                                pen))
 
 
+def test_standing_rig_has_pelvis_on_hood_edge_and_hood_top():
+    """The standing rig (model.build body "standing") makes the buttock sphere (the specimen's pelvis part and
+    body mass, radius constants.BUTTOCK_SPHERE_RADIUS) a contact body of the front-end parts and of the hood top;
+    the isolated limb of seed 004 (body "limb") has neither, so its studies are unchanged. Exact."""
+    import mujoco
+
+    from mjxleg import Scenario
+
+    lm = B.scenario().model()
+    butt = mujoco.mj_name2id(lm.mj, mujoco.mjtObj.mjOBJ_BODY, "buttock")
+    assert lm.body == "standing" and butt >= 0
+    assert list(lm.contact_body[:9]) == list(lm.limbs[0].segment_body) and lm.contact_body[9] == butt
+    assert lm.contact_radius[9] == float(C.BUTTOCK_SPHERE_RADIUS)
+    assert list(lm.bonnet_body) == [butt] and lm.bonnet_radius[0] == float(C.BUTTOCK_SPHERE_RADIUS)
+    iso = Scenario(anthropometry=B.ANTHROPOMETRY, setup="isolated", frontend=B.FRONTEND).model()
+    assert iso.body == "limb" and len(iso.contact_body) == 9 and len(iso.bonnet_body) == 0
+
+
 # ----------------------------------------------------------------------------------------------
 # the summary, the fracture columns, the fit record, the render plan
 # ----------------------------------------------------------------------------------------------
@@ -172,14 +237,14 @@ def _fake_rows(**extra) -> pd.DataFrame:
 def test_summary_ais_and_missing_fracture_columns():
     """Ligament AIS from seed 000 Table 1 (mjxleg.metrics.ligament_ais): < 12 % -> 1, 12-15 % -> 2, 15-20 % -> 3,
     >= 20 % -> 3; without the rollout's fracture columns no tibia fractures (False, NaN). Exact."""
-    s = study._summary(_fake_rows(), {"rigid": 0.5}, study._roles(False, True))
+    s = study._summary(_fake_rows(), {"rigid": {B.FORCE_SCALE: 0.5}}, study._roles(False, True))
     assert list(s.columns) == study.COLUMNS
     assert list(s["mcl_ais"]) == [3, 2, 3, 1]
     assert list(s["acl_ais"]) == [1, 2, 2, 3]
     assert list(s["mcl_ais_seed"]) == [3, 3, 3, 1]           # 20 (">20"), 19, 17, 6 %
     assert list(s["tibia_fractured"]) == [False] * 4 and s["fracture_time_ms"].isna().all()
-    assert list(s["bumper_fit"]) == ["fitted", "fitted", "fitted", "predicted"]
-    assert list(s["bumper_stiffness_scale"]) == [0.5, 1.0, 1.0, 1.0]
+    assert list(s["bumper_fit"]) == ["fitted"] * 4   # less-rigid-lower: fitted with less-rigid-high
+    assert list(s[B.FORCE_SCALE]) == [0.5, 1.0, 1.0, 1.0] and list(s[B.STROKE_SCALE]) == [1.0] * 4
     assert s["peak_force_err_pct"].iloc[0] == pytest.approx(100 * (7.0 / 7.4 - 1), rel=EXACT)
     assert list(s["bone_damage_tests"])[1] == "(3) [3] (3) [3] -"
 
@@ -212,16 +277,38 @@ def test_impact_direction_accel_and_primary_peak():
     assert study.primary_peak(t, f, 0.025) == 5000.0
 
 
-def test_fitted_scales_record(tmp_path):
-    """fitted_scales reads the fit record (comment lines = provenance); a record missing a type is refused, naming
-    it. Exact."""
+def test_fitted_characteristics_record(tmp_path):
+    """fitted_characteristics reads the fit record (comment lines = provenance; a missing scale column is 1); a
+    record missing a type, or a scale out of FIT_BOUNDS, is refused, naming it. Exact."""
     f = tmp_path / "fit.csv"
-    f.write_text("# provenance\nbumper_type,bumper_stiffness_scale\nrigid,0.07\nless-rigid,0.3\nsoft,0.7\n")
-    assert B.fitted_scales(f) == {"rigid": 0.07, "less-rigid": 0.3, "soft": 0.7}
-    assert B.fitted_scales(tmp_path / "absent.csv") is None
-    f.write_text("bumper_type,bumper_stiffness_scale\nrigid,0.07\nsoft,0.7\n")
+    f.write_text("# provenance\nbumper_type,bumper_force_scale,bumper_stroke_scale\nrigid,0.07,1\n"
+                 "less-rigid,0.3,2.5\nsoft,0.7,1\n")
+    assert B.fitted_characteristics(f) == {"rigid": {B.FORCE_SCALE: 0.07, B.STROKE_SCALE: 1.0},
+                                           "less-rigid": {B.FORCE_SCALE: 0.3, B.STROKE_SCALE: 2.5},
+                                           "soft": {B.FORCE_SCALE: 0.7, B.STROKE_SCALE: 1.0}}
+    assert B.fitted_characteristics(tmp_path / "absent.csv") is None
+    f.write_text("bumper_type,bumper_force_scale\nrigid,0.07\nless-rigid,0.3\nsoft,0.7\n")
+    assert B.fitted_characteristics(f)["soft"] == {B.FORCE_SCALE: 0.7, B.STROKE_SCALE: 1.0}
+    f.write_text("bumper_type,bumper_force_scale\nrigid,0.07\nsoft,0.7\n")
     with pytest.raises(ParamError, match="less-rigid"):
-        B.fitted_scales(f)
+        B.fitted_characteristics(f)
+    f.write_text("bumper_type,bumper_force_scale\nrigid,0.07\nless-rigid,30\nsoft,0.7\n")
+    with pytest.raises(ParamError, match="bumper_force_scale = 30"):
+        B.fitted_characteristics(f)
+
+
+def test_recorded_fit_meets_table3():
+    """The recorded fit (assets/seed000_bunketorp_fit.csv, written by the full study) reached every Table-3 test
+    mean within the issue's 10 % in its calibration rollouts (its model_peak_force_kN against target_peak_force_kN,
+    one value per fitted configuration), and the less-rigid bumper was fitted to both of its configurations."""
+    df = pd.read_csv(B.ASSET_DIR / B.FIT_FILE, comment="#").set_index("bumper_type")
+    for t in B.BUMPER_TYPES:
+        model = np.array(str(df.loc[t, "model_peak_force_kN"]).split(), float)
+        target = np.array(str(df.loc[t, "target_peak_force_kN"]).split(), float)
+        assert len(model) == len(B.CALIBRATION_CONFIGURATION[t]) == len(target)
+        assert np.allclose(target, np.array(B.target_forces(t)) / 1e3, atol=EXACT)
+        assert np.all(np.abs(model / target - 1.0) <= study.FORCE_TOLERANCE), (t, model, target)
+    assert df.loc["less-rigid", "fitted_to"] == "less-rigid-high less-rigid-lower"
 
 
 def test_render_plan_picks_each_configuration():
@@ -231,7 +318,8 @@ def test_render_plan_picks_each_configuration():
     for i, name in enumerate(ORDER):
         row = {k: float(v) for k, v in plan.iloc[i].items()}
         p = base.replace(**row)
-        want = B.configuration_params(name)
+        fit = B.fitted_characteristics() or {}
+        want = B.configuration_params(name, *B._fit_of(fit, B.configuration(name).bumper_type))
         assert np.array_equal(np.asarray(p.bumper_curve), np.asarray(want.bumper_curve))
         assert float(p.bumper_height) == pytest.approx(float(want.bumper_height), abs=EXACT)
     with pytest.raises(ParamError, match="configuration_index"):
@@ -244,10 +332,13 @@ def test_render_plan_picks_each_configuration():
 @pytest.mark.parametrize("call, field", [
     (lambda: B.configuration("rigid-low"), "configuration must be one of rigid-high"),
     (lambda: B.configuration_params("rigid-high", bumper_stiffness_scale=0.0),
-     r"bumper_stiffness_scale = 0.0 is out of range; allowed range \[0.01, 100\]"),
+     r"bumper_stiffness_scale = 0 1 is out of range; allowed range \[0.01, 100\]"),
+    (lambda: B.configuration_params("rigid-high", force_scale=0.0),
+     r"bumper_force_scale = 0 is out of range; allowed range \[0.01, 10\]"),
     (lambda: B.configuration_params("soft-high", bumper_height=1.2), "bumper_height = 1.2 m is out of range"),
     (lambda: B.configuration_params("soft-high", butt_mass=float("nan")), "butt_mass must be finite"),
-    (lambda: B.batch_params(scales={"stiff": 1.0}), "scales: unknown bumper type 'stiff'"),
+    (lambda: B.batch_params(fit={"stiff": {}}), "fit: unknown bumper type 'stiff'"),
+    (lambda: B.batch_params(fit={"soft": {"stiffness": 2.0}}), "fit\\['soft'\\]: unknown parameter 'stiffness'"),
     (lambda: B.series(((0, 0.01), (0, 100)), ((0, 0.02, 0.01), (0, 1, 2))), "curve_b penetrations must start at 0 m "
                                                                             "and increase strictly"),
     (lambda: B.series(((0, 0.01, 0.02), (0, 100, 100)), ((0, 0.01), (0, 1))), "curve_a forces must increase strictly"),

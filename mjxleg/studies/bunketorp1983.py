@@ -8,12 +8,12 @@ every bending section is a fracturable joint under the force-duration criterion
 
 Steps:
 
-1. Calibrate the three bumper characteristics (rigid, less rigid, soft) through ``mjxleg.calibrate``
-   (damped Gauss-Newton from two starts, the hard peak) to the test-mean peak bumper forces of seed
-   000 Table 3, and nothing else: rigid on rigid-high (7.4 kN), less rigid on less-rigid-high
-   (2.4 kN), soft on soft-high (2.6 kN).  The less-rigid characteristic is shared, so
-   less-rigid-lower (2.2 kN) is a prediction.  The free leaf is ``bumper_stiffness_scale``, the force
-   scale of the bumper + 10 mm leg-tissue characteristic.
+1. Calibrate the three bumper structures (rigid, less rigid, soft) through ``mjxleg.calibrate``
+   (Levenberg-Marquardt from two starts, the hard peaks, ``bunketorp.calibration_transform``) to the
+   test-mean peak bumper forces of seed 000 Table 3, and nothing else: the rigid bumper's force scale
+   on rigid-high (7.4 kN), the soft one's on soft-high (2.6 kN), and the less-rigid bumper's force and
+   stroke scales on both of its configurations at once, less-rigid-high (2.4 kN) and less-rigid-lower
+   (2.2 kN).  The 10 mm leg-tissue layer is put in series after scaling; it is not fitted.
 2. Run the four configurations as one batch of one compiled rollout with the fitted characteristics.
 3. Report ``summary.csv`` (one row per configuration: ours, the tests and the seed's simulation side
    by side), the calibration (``calibration.csv``, ``calibration_history.csv``,
@@ -25,17 +25,9 @@ Steps:
 ``--quick`` (the tests) skips the calibrations, uses the recorded fit of ``assets/`` (the start
 characteristics when there is none) and simulates 10 ms.
 
-Measured here (full run, 214 s on 2 CPU cores with a cold compilation cache; the fit record is
-``assets/seed000_bunketorp_fit.csv``): bumper force scales 0.0650 (rigid), 0.3695 (less rigid),
-0.7174 (soft), each fitted exactly in the 15 ms calibration window.  Over 50 ms the peak bumper
-forces are 7.40, 2.70, 2.60 and 5.01 kN against the tests' 7.4, 2.4, 2.6 and 2.2 kN: less-rigid-high
-is +12.5 % (a second peak at 18 ms, when the knee gives way, exceeds the fitted 2.40 kN primary peak)
-and the predicted less-rigid-lower +128 % (its peak is a second loading at 20.9 ms, the shank pressed
-back onto the low bumper as the hood edge drives the thigh; its first-15-ms peak is 2.96 kN, +35 %).
-No tibia fractures; the femur fractures at femur_up at 26-31 ms in every configuration under the
-9-13 kN hood-edge force (no hood top to land on), which the tests do not report.  MCL strains
-18.8-20.3 % (AIS 3 everywhere), ACL 15.4-20.3 % (AIS 3; the seed has 3-17 %).  The printed
-comparison lists the rest.
+The measured results (peak forces against Table 3, the predictions against Tables 4-6) are in the
+README's Bunketorp section and in the study's printed comparison; the fit record is
+``assets/seed000_bunketorp_fit.csv``.
 """
 
 from __future__ import annotations
@@ -66,7 +58,8 @@ SEED_COLUMNS = ["peak_force_seed_kN", "peak_accel_seed_g", "condyle_medial_force
                 "condyle_lateral_force_seed_kN", "mcl_strain_seed_pct", "acl_strain_seed_pct", "pcl_strain_seed_pct",
                 "mcl_ais_seed", "acl_ais_seed", "pcl_ais_seed", "mcl_ais_tests", "acl_ais_tests", "pcl_ais_tests",
                 "condyle_lateral_ais_tests", "bone_damage_tests"]
-EXTRA_COLUMNS = ["bumper_type", "bumper_level_mm", "bumper_stiffness_scale", "bumper_fit", "peak_force_err_pct",
+EXTRA_COLUMNS = ["bumper_type", "bumper_level_mm", bunketorp.FORCE_SCALE, bunketorp.STROKE_SCALE, "bumper_fit",
+                 "peak_force_err_pct",
                  "peak_force_primary_kN", "peak_accel_cfc180_g", "peak_accel_abs_g", "peak_accel_primary_g",
                  "hood_edge_force_kN", "femur_fractured", "femur_fracture_time_ms", "fracture_section",
                  "first_rupture", "first_rupture_ms", "status"]
@@ -88,9 +81,9 @@ def render_plan(quick: bool = False):
     The configurations differ in a curve leaf, which a plan row (scalars) cannot carry, so the base is a
     :class:`mjxleg.bunketorp.PlanBase` that picks the configuration's curve by ``configuration_index``."""
     sc = bunketorp.scenario(duration=QUICK_DURATION if quick else DURATION)
-    plan = bunketorp.grid(NAMES, bunketorp.fitted_scales() or {})
+    plan = bunketorp.grid(NAMES)
     plan.insert(0, "configuration_index", np.arange(len(NAMES), dtype=float))
-    return sc, plan, bunketorp.PlanBase(NAMES)
+    return sc, plan, bunketorp.plan_base(NAMES, bunketorp.fitted_characteristics())
 
 
 # ----------------------------------------------------------------------------------------------
@@ -98,15 +91,22 @@ def render_plan(quick: bool = False):
 # ----------------------------------------------------------------------------------------------
 def _key(bumper_type: str) -> dict:
     """What a stored calibration depends on (resume only when all of it is unchanged)."""
-    name = bunketorp.CALIBRATION_CONFIGURATION[bumper_type]
-    p = bunketorp.configuration_params(name)
+    names = bunketorp.CALIBRATION_CONFIGURATION[bumper_type]
     h = hashlib.sha256()
-    for f in P.FIELDS:
-        h.update(f.encode())
-        h.update(np.ascontiguousarray(np.asarray(getattr(p, f)), dtype=np.float64).tobytes())
-    return {"bumper_type": bumper_type, "fitted_to": name, "target_N": bunketorp.target_force(bumper_type),
+    for name in names:
+        p = bunketorp.calibration_params(name)
+        for f in P.FIELDS:
+            h.update(f.encode())
+            h.update(np.ascontiguousarray(np.asarray(getattr(p, f)), dtype=np.float64).tobytes())
+    return {"bumper_type": bumper_type, "fitted_to": list(names),
+            "target_N": list(bunketorp.target_forces(bumper_type)), "free": list(bunketorp.FIT_FREE[bumper_type]),
             "params_sha256": h.hexdigest(), "steps": bunketorp.CALIBRATION_STEPS,
-            "starts": list(bunketorp.CALIBRATION_STARTS), "duration_s": bunketorp.CALIBRATION_DURATION}
+            "starts": [list(x) for x in bunketorp.CALIBRATION_STARTS[bumper_type]],
+            "damping": bunketorp.CALIBRATION_DAMPING, "duration_s": bunketorp.CALIBRATION_DURATION}
+
+
+def _joined(values, fmt: str = "{:g}") -> str:
+    return " ".join(fmt.format(float(v)) for v in np.atleast_1d(values))
 
 
 def _calibrate(bumper_type: str, store: Path) -> dict:
@@ -117,14 +117,15 @@ def _calibrate(bumper_type: str, store: Path) -> dict:
         print(f"[bunketorp1983] {bumper_type}: calibration reused from {store}")
         return done[bumper_type]["result"]
     r = bunketorp.calibrate_bumper(bumper_type, verbose=True)
-    res = dict(bumper_type=bumper_type, fitted_to=key["fitted_to"], target_peak_force_kN=key["target_N"] / 1e3,
-               model_peak_force_kN=float(r.metrics["bumper_force"]) / 1e3,
-               bumper_stiffness_scale=float(r.values["bumper_stiffness_scale"]),
-               start_scales=" ".join(f"{x:g}" for x in r.start_values[:, 0]),
-               start_fits=" ".join(f"{x:.5g}" for x in r.final_values[:, 0]), final_loss=float(r.loss),
-               steps=len(r.loss_history), n_simulations=int(r.n_simulations),
+    rows = lambda a: "; ".join(_joined(x, "{:.5g}") for x in a)  # noqa: E731  (one start per ';')
+    res = dict(bumper_type=bumper_type, fitted_to=" ".join(key["fitted_to"]),
+               target_peak_force_kN=_joined(np.asarray(key["target_N"]) / 1e3),
+               model_peak_force_kN=_joined(np.asarray(r.metrics["bumper_force"]) / 1e3, "{:.4f}"),
+               **{n: float(r.values.get(n, 1.0)) for n in bunketorp.FIT_BOUNDS},
+               free=" ".join(r.free), start_values=rows(r.start_values), start_fits=rows(r.final_values),
+               final_loss=float(r.loss), steps=len(r.loss_history), n_simulations=int(r.n_simulations),
                calibration_duration_ms=1e3 * key["duration_s"], wall_s=float(r.wall_s), compile_s=float(r.compile_s),
-               loss_history=r.loss_history_all.tolist(), scale_history=r.values_history[:, :, 0].tolist())
+               loss_history=r.loss_history_all.tolist(), values_history=r.values_history.tolist())
     done[bumper_type] = {"key": key, "result": res}
     store.write_text(json.dumps(done, indent=1))
     return res
@@ -138,20 +139,22 @@ def _provenance_header(cal: pd.DataFrame) -> str:
         "Fitted bumper characteristics of the Bunketorp rig (mjxleg.bunketorp), seed 000 Table 3 test means only.",
         f"Written by `mjxleg run bunketorp1983` on {when} (mjxleg {v.get('mjxleg')}, jax {v.get('jax')}, mujoco-mjx "
         f"{v.get('mujoco-mjx')}, git {rev or 'n/a'}{' + uncommitted changes' if dirty else ''}).",
-        "Each row: mjxleg.calibrate of bumper_stiffness_scale (the force scale of the bumper + 10 mm leg-tissue "
-        "characteristic, bunketorp.bumper_leg_curve) on configuration fitted_to,",
-        f"damped Gauss-Newton (calibrate.GAUSS_NEWTON_OPTIMIZER), loss mse_rel of the hard peak bumper force, "
-        f"{int(cal['steps'].iloc[0])} steps from the starts listed, the best start kept; "
-        f"rollouts of {cal['calibration_duration_ms'].iloc[0]:g} ms.",
-        "The less-rigid characteristic is fitted to less-rigid-high only; less-rigid-lower is predicted with it.",
+        f"Each row: mjxleg.calibrate of the free scales (column free) of the bumper structure, {bunketorp.FORCE_SCALE} "
+        f"on its forces and {bunketorp.STROKE_SCALE} on its penetrations (1 = not fitted), then in series with the "
+        "10 mm leg tissue (bunketorp.calibration_transform), on the configurations fitted_to,",
+        f"Levenberg-Marquardt (calibrate.GAUSS_NEWTON_OPTIMIZER, damping {bunketorp.CALIBRATION_DAMPING:g}), loss "
+        f"mse_rel of the hard peak bumper forces, {int(cal['steps'].iloc[0])} steps from the starts listed "
+        f"(start_values, one start per ';'), the best start kept; rollouts of "
+        f"{cal['calibration_duration_ms'].iloc[0]:g} ms.",
+        "The less-rigid bumper is fitted to both of its configurations at once (a multi-case calibration).",
     ]
     return "".join(f"# {s}\n" for s in lines)
 
 
-def _start_rows(scales: dict, source: str) -> pd.DataFrame:
-    return pd.DataFrame([{"bumper_type": t, "fitted_to": bunketorp.CALIBRATION_CONFIGURATION[t],
-                          "target_peak_force_kN": bunketorp.target_force(t) / 1e3,
-                          "bumper_stiffness_scale": scales.get(t, 1.0), "source": source}
+def _start_rows(fit: dict, source: str) -> pd.DataFrame:
+    return pd.DataFrame([{"bumper_type": t, "fitted_to": " ".join(bunketorp.CALIBRATION_CONFIGURATION[t]),
+                          "target_peak_force_kN": _joined(np.asarray(bunketorp.target_forces(t)) / 1e3),
+                          **{n: fit.get(t, {}).get(n, 1.0) for n in bunketorp.FIT_BOUNDS}, "source": source}
                          for t in bunketorp.BUMPER_TYPES])
 
 
@@ -192,7 +195,7 @@ def primary_peak(t_s: np.ndarray, force: np.ndarray, window_s: float = bunketorp
     return float(np.max(f[t <= window_s + 1e-9]))
 
 
-def _summary(df: pd.DataFrame, scales: dict, roles: dict, accel: dict | None = None,
+def _summary(df: pd.DataFrame, fit: dict, roles: dict, accel: dict | None = None,
              primary: dict | None = None) -> pd.DataFrame:
     """One row per configuration (``COLUMNS``); ``accel``: variant -> (unfiltered, CFC 180) impact-direction peaks
     in m/s^2 (:func:`impact_accel_peaks`), default the row's ``|a|`` peaks; ``primary``: variant -> peak bumper
@@ -236,7 +239,8 @@ def _summary(df: pd.DataFrame, scales: dict, roles: dict, accel: dict | None = N
         dmg = tests.loc[tests["configuration"] == name, "bone_damage"]
         row["bone_damage_tests"] = " ".join(d if d else "-" for d in dmg)
         row.update(bumper_type=c.bumper_type, bumper_level_mm=1e3 * c.bumper_height,
-                   bumper_stiffness_scale=scales.get(c.bumper_type, 1.0), bumper_fit=roles[name],
+                   **{n: fit.get(c.bumper_type, {}).get(n, 1.0) for n in bunketorp.FIT_BOUNDS},
+                   bumper_fit=roles[name],
                    peak_force_err_pct=100.0 * (r["bumper_force_kN"] / t["peak_force_test_kN"] - 1.0),
                    peak_force_primary_kN=1e-3 * primary[i] if primary else math.nan,
                    peak_accel_cfc180_g=a_cfc, peak_accel_abs_g=r["tibia_accel_g"], peak_accel_primary_g=a_prim,
@@ -247,7 +251,7 @@ def _summary(df: pd.DataFrame, scales: dict, roles: dict, accel: dict | None = N
 
 
 def _roles(quick: bool, recorded: bool) -> dict:
-    fitted = set(bunketorp.CALIBRATION_CONFIGURATION.values())
+    fitted = {n for names in bunketorp.CALIBRATION_CONFIGURATION.values() for n in names}
     if quick:
         tag = "recorded fit" if recorded else "start (no recorded fit)"
         return {n: f"{tag}, {'fitted' if n in fitted else 'predicted'}" for n in NAMES}
@@ -266,28 +270,29 @@ def run(out_dir: Path, *, quick: bool = False) -> pd.DataFrame:
 
     # 1. the bumper characteristics
     if quick:
-        rec = bunketorp.fitted_scales()
-        scales = dict(rec or {})
-        cal = _start_rows(scales, f"assets/{bunketorp.FIT_FILE}" if rec else "start characteristic (no fit recorded)")
+        rec = bunketorp.fitted_characteristics()
+        fit = dict(rec or {})
+        cal = _start_rows(fit, f"assets/{bunketorp.FIT_FILE}" if rec else "start characteristic (no fit recorded)")
         hist_rows = []
     else:
         res = [_calibrate(t, out_dir / "calibration.json") for t in bunketorp.BUMPER_TYPES]
-        scales = {r["bumper_type"]: r["bumper_stiffness_scale"] for r in res}
-        cal = pd.DataFrame([{k: v for k, v in r.items() if k not in ("loss_history", "scale_history")} for r in res])
+        fit = {r["bumper_type"]: {n: r[n] for n in bunketorp.FIT_BOUNDS} for r in res}
+        cal = pd.DataFrame([{k: v for k, v in r.items() if k not in ("loss_history", "values_history")}
+                            for r in res])
         hist_rows = [{"bumper_type": r["bumper_type"], "step": i, "start": j, "loss": r["loss_history"][i][j],
-                      "bumper_stiffness_scale": r["scale_history"][i][j]}
+                      **dict(zip(r["free"].split(), r["values_history"][i][j]))}
                      for r in res for i in range(len(r["loss_history"])) for j in range(len(r["loss_history"][i]))]
         with open(out_dir / "fitted_characteristics.csv", "w") as f:
             f.write(_provenance_header(cal))
             cal[list(bunketorp.FIT_COLUMNS)].to_csv(f, index=False)
     cal.to_csv(out_dir / "calibration.csv", index=False)
     pd.DataFrame(hist_rows).to_csv(out_dir / "calibration_history.csv", index=False)
-    _curves(scales).to_csv(out_dir / "fitted_curves.csv", index=False)
+    _curves(fit).to_csv(out_dir / "fitted_curves.csv", index=False)
 
     # 2. the four configurations, one batch of one compiled rollout
     sc = bunketorp.scenario(duration=QUICK_DURATION if quick else DURATION, record=RECORD, record_every=1)
     t0 = time.perf_counter()
-    df, hist = bunketorp.simulate(sc, NAMES, scales)
+    df, hist = bunketorp.simulate(sc, NAMES, fit)
     sim_s = time.perf_counter() - t0
     hist.to_parquet(out_dir / "histories.parquet", index=False)
     df.to_csv(out_dir / "rows.csv", index=False)
@@ -295,7 +300,7 @@ def run(out_dir: Path, *, quick: bool = False) -> pd.DataFrame:
     # 3. report
     accel = {i: impact_accel_peaks(*_series(hist, i, "tibia_accel")) for i in range(len(NAMES))}
     primary = {i: primary_peak(*_series(hist, i, "part_force", 0)) for i in range(len(NAMES))}
-    summary = _summary(df, scales, _roles(quick, bool(scales)), accel, primary)
+    summary = _summary(df, fit, _roles(quick, bool(fit)), accel, primary)
     summary.to_csv(out_dir / "summary.csv", index=False)
     summary.to_parquet(out_dir / "summary.parquet", index=False)
     _plot(hist, summary, sc, out_dir)
@@ -305,21 +310,18 @@ def run(out_dir: Path, *, quick: bool = False) -> pd.DataFrame:
     return summary
 
 
-def _curves(scales: dict) -> pd.DataFrame:
-    """The start and fitted bumper + leg-tissue characteristics, and the hood edge + thigh one (edge units)."""
+def _curves(fit: dict) -> pd.DataFrame:
+    """The start and fitted bumper + leg-tissue characteristics, and the hood edge + thigh one (edge units), one
+    row per curve point (``curve``: start or fitted; the stroke scale moves the penetrations too)."""
     rows = []
-    for t in bunketorp.BUMPER_TYPES:
-        start = bunketorp.bumper_leg_curve(t)
-        fit = bunketorp.fitted_curve(t, scales.get(t, 1.0))
-        for i in range(start.shape[1]):
-            rows.append({"characteristic": f"bumper {t} + leg tissue", "point": i,
-                         "penetration_mm": 1e3 * start[0, i], "start_force_kN": 1e-3 * start[1, i],
-                         "fitted_force_kN": 1e-3 * fit[1, i]})
     he = bunketorp.hood_edge_thigh_curve()
-    for i in range(he.shape[1]):
-        rows.append({"characteristic": "hood edge + thigh tissue (not fitted)", "point": i,
-                     "penetration_mm": 1e3 * he[0, i], "start_force_kN": 1e-3 * he[1, i],
-                     "fitted_force_kN": 1e-3 * he[1, i]})
+    for name, curves in [(f"bumper {t} + leg tissue", (("start", bunketorp.bumper_leg_curve(t)),
+                                                        ("fitted", bunketorp.fitted_curve(t, fit))))
+                         for t in bunketorp.BUMPER_TYPES] + [("hood edge + thigh tissue (not fitted)",
+                                                               (("start", he), ("fitted", he)))]:
+        for which, c in curves:
+            rows += [{"characteristic": name, "curve": which, "point": i, "penetration_mm": 1e3 * c[0, i],
+                      "force_kN": 1e-3 * c[1, i]} for i in range(c.shape[1])]
     return pd.DataFrame(rows)
 
 
@@ -428,7 +430,8 @@ def comparison(summary: pd.DataFrame) -> list[str]:
 def _print(summary: pd.DataFrame, cal: pd.DataFrame, quick: bool) -> None:
     with pd.option_context("display.width", 250, "display.max_columns", 60):
         print("\nBunketorp car front, 31 km/h (seed 000 Tables 3-6): ours | tests | seed simulation")
-        show = ["configuration", "bumper_fit", "bumper_stiffness_scale", "peak_force_kN", "peak_force_test_kN",
+        show = ["configuration", "bumper_fit", bunketorp.FORCE_SCALE, bunketorp.STROKE_SCALE, "peak_force_kN",
+                "peak_force_test_kN",
                 "peak_force_seed_kN", "peak_accel_g", "peak_accel_test_g", "peak_accel_seed_g",
                 "condyle_medial_force_kN", "condyle_medial_force_seed_kN", "condyle_lateral_force_kN",
                 "condyle_lateral_force_seed_kN"]
