@@ -21,6 +21,7 @@ Seed files are the studies in ``shared/seeds``:
 from __future__ import annotations
 
 import dataclasses
+import math
 from types import MappingProxyType
 
 
@@ -494,3 +495,48 @@ KAJZER_PLATE_MASS = _c(2.0, "kg", "ASSUMPTION: plywood plate under the foot in t
 KAJZER_STANDARD_LEG_MASS = _c(
     14.4978, "kg", "seed 002 Eq. (3), Mertz 1984: M_s, the 50th-male leg (thigh + shank + foot of US50M, de Leva "
     "1996: 10.3368 + 3.1609 + 1.0001 kg)")
+
+# --------------------------------------------------------------------------
+# Regulation injury criteria of pedestrian legforms (issue 6, mjxleg.criteria)
+# --------------------------------------------------------------------------
+# The limits were read in shared/sources.md "Legforms and criteria"; each names the regulation document
+# it comes from.  Every limit applies to the peak value of its channel (a magnitude) over the test.
+_SOURCES_MD = "shared/sources.md 'Legforms and criteria'"
+EEVC_KNEE_SHEAR_LIMIT = _c(
+    0.006, "m", f"EEVC WG17 report 'Improved test methods to evaluate pedestrian protection afforded by passenger "
+    f"cars' (1998, updated September 2002), legform to bumper: maximum dynamic knee shearing displacement "
+    f"6.0 mm ({_SOURCES_MD})")
+EEVC_KNEE_BENDING_LIMIT = _c(
+    math.radians(15.0), "rad", f"EEVC WG17 report (1998, updated 2002), legform to bumper: maximum dynamic knee "
+    f"bending angle 15.0 deg ({_SOURCES_MD})")
+EEVC_TIBIA_ACCEL_LIMIT = _c(
+    150.0 * G0.value, "m/s^2", f"EEVC WG17 report (1998, updated 2002), legform to bumper: maximum lateral "
+    f"acceleration of the upper tibia 150 g ({_SOURCES_MD}; g = G0)")
+R127_FLEXPLI_TIBIA_MOMENT_LIMIT = _c(
+    340.0, "N m", f"UN Regulation No. 127 (pedestrian safety), Flex-PLI lower legform to bumper (as amended in "
+    f"2013): maximum dynamic tibia bending moment 340 N m ({_SOURCES_MD}; R127's relaxation zone is not used)")
+R127_FLEXPLI_MCL_LIMIT = _c(
+    0.022, "m", f"UN Regulation No. 127, Flex-PLI: maximum dynamic MCL elongation 22 mm ({_SOURCES_MD})")
+R127_FLEXPLI_CRUCIATE_LIMIT = _c(
+    0.013, "m", f"UN Regulation No. 127, Flex-PLI: maximum dynamic ACL and PCL elongation 13 mm ({_SOURCES_MD})")
+_EURONCAP_FLEXPLI = ("Euro NCAP Assessment Protocol - Pedestrian Protection, Flex-PLI lower legform (2014 to "
+                     "2022, up to VRU protection v10.0.5)")
+_SECONDARY = ("read in a secondary source (the crashmetrics documentation, github vsk1729/crashmetrics "
+              "docs/guides/flexpli-ais100.md and docs/protocol-notes.md), not in the protocol: *verify*")
+EURONCAP_FLEXPLI_TIBIA_HIGHER = _c(
+    282.0, "N m", f"{_EURONCAP_FLEXPLI}: tibia bending moment, higher performance limit 282 N m ({_SOURCES_MD})")
+EURONCAP_FLEXPLI_TIBIA_LOWER = _c(
+    340.0, "N m", f"{_EURONCAP_FLEXPLI}: tibia bending moment, lower performance limit 340 N m ({_SOURCES_MD})")
+EURONCAP_FLEXPLI_MCL_HIGHER = _c(
+    0.019, "m", f"{_EURONCAP_FLEXPLI}: MCL elongation, higher performance limit 19 mm ({_SOURCES_MD})")
+EURONCAP_FLEXPLI_MCL_LOWER = _c(
+    0.022, "m", f"{_EURONCAP_FLEXPLI}: MCL elongation, lower performance limit 22 mm ({_SOURCES_MD})")
+EURONCAP_FLEXPLI_CRUCIATE_CAP = _c(
+    0.010, "m", f"{_EURONCAP_FLEXPLI}: ACL and PCL elongation 10 mm ({_SOURCES_MD}); reaching it (10.00 mm "
+    f"included) scores the knee zero: {_SECONDARY}")
+EURONCAP_FLEXPLI_TIBIA_POINTS = _c(
+    0.5, "points", f"{_EURONCAP_FLEXPLI}: a test point is worth 1 point, 0.5 for the tibia (worst of the tibia "
+    f"moments) on its sliding scale: {_SECONDARY}")
+EURONCAP_FLEXPLI_KNEE_POINTS = _c(
+    0.5, "points", f"{_EURONCAP_FLEXPLI}: the other 0.5 for the knee (MCL on its sliding scale, zero when ACL or "
+    f"PCL reach the 10 mm limit): {_SECONDARY}")

@@ -13,15 +13,17 @@ from pathlib import Path
 from typing import Callable
 
 from ..errors import ParamError
-from . import bunketorp1983, buttock_mass, kajzer, quickstart
+from . import bunketorp1983, buttock_mass, kajzer, knee_criteria, quickstart
 
 STUDIES: dict[str, tuple[Callable, str]] = {
     "quickstart": (quickstart.run, quickstart.DESCRIPTION),
     "buttock_mass": (buttock_mass.run, buttock_mass.DESCRIPTION),
     "kajzer": (kajzer.run, kajzer.DESCRIPTION),
     "bunketorp1983": (bunketorp1983.run, bunketorp1983.DESCRIPTION),
+    "knee_criteria": (knee_criteria.run, knee_criteria.DESCRIPTION),
 }
-MODULES = {"quickstart": quickstart, "buttock_mass": buttock_mass, "kajzer": kajzer, "bunketorp1983": bunketorp1983}
+MODULES = {"quickstart": quickstart, "buttock_mass": buttock_mass, "kajzer": kajzer, "bunketorp1983": bunketorp1983,
+           "knee_criteria": knee_criteria}
 
 
 def run(name: str, out_dir: str | Path, **kw):
