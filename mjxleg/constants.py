@@ -540,3 +540,87 @@ EURONCAP_FLEXPLI_TIBIA_POINTS = _c(
 EURONCAP_FLEXPLI_KNEE_POINTS = _c(
     0.5, "points", f"{_EURONCAP_FLEXPLI}: the other 0.5 for the knee (MCL on its sliding scale, zero when ACL or "
     f"PCL reach the 10 mm limit): {_SECONDARY}")
+
+
+# --------------------------------------------------------------------------
+# EEVC WG17 legform impactor (issue 6; mjxleg.legform)
+# --------------------------------------------------------------------------
+# Values marked *verify* in shared/sources.md are the EEVC WG17 report's (1998, updated 2002) as read there,
+# not yet checked against the report.  "recalled" marks a value of the EEVC WG17 report's legform specification
+# that is in no file of this project (shared/sources.md has only the masses, CoGs, inertias and corridors):
+# the source string says ASSUMPTION and *verify* for each.
+_LEGFORM_MD = "shared/sources.md 'Legforms and criteria'"
+_EEVC_RECALLED = ("ASSUMPTION: EEVC WG17 report (1998, updated 2002) legform specification as recalled, not in "
+                  "shared/sources.md: *verify*")
+LEGFORM_MASS = _c(13.4, "kg", f"EEVC WG17 legform total mass 13.4 kg ({_LEGFORM_MD})")
+LEGFORM_FEMUR_MASS = _c(8.6, "kg", f"EEVC WG17 legform femur mass 8.6 kg ({_LEGFORM_MD}, *verify*)")
+LEGFORM_TIBIA_MASS = _c(
+    4.8, "kg", f"EEVC WG17 legform tibia mass 4.8 kg, the foot lumped in, no ankle ({_LEGFORM_MD}, *verify*)")
+LEGFORM_FEMUR_COG = _c(
+    0.217, "m", f"EEVC WG17 legform femur CoG 217 mm above the knee centre ({_LEGFORM_MD}, *verify*)")
+LEGFORM_TIBIA_COG = _c(
+    0.233, "m", f"EEVC WG17 legform tibia CoG 233 mm below the knee centre ({_LEGFORM_MD}, *verify*)")
+LEGFORM_FEMUR_INERTIA = _c(
+    0.127, "kg m^2", f"EEVC WG17 legform femur moment of inertia about its CoG, transverse axes ({_LEGFORM_MD}, "
+    f"*verify*; applied about both transverse axes)")
+LEGFORM_TIBIA_INERTIA = _c(
+    0.120, "kg m^2", f"EEVC WG17 legform tibia moment of inertia about its CoG, transverse axes ({_LEGFORM_MD}, "
+    f"*verify*; applied about both transverse axes)")
+LEGFORM_AXIAL_RADIUS = _c(
+    0.050, "m", "ASSUMPTION: radius of gyration of each segment about its long axis 0.05/sqrt(2) m, i.e. "
+    "I_axial = m (0.05 m)^2 / 2 (a solid cylinder between the 35 mm tube and the 66 mm flesh radius); the axial "
+    "inertia plays no part in a lateral impact")
+LEGFORM_FEMUR_LENGTH = _c(0.432, "m", f"{_EEVC_RECALLED}: femur 432 mm from the knee centre to its top")
+LEGFORM_TIBIA_LENGTH = _c(0.494, "m", f"{_EEVC_RECALLED}: tibia 494 mm from the knee centre to its bottom "
+                          f"(926 mm overall)")
+LEGFORM_BONE_RADIUS = _c(0.035, "m", f"{_EEVC_RECALLED}: femur and tibia 70 mm in diameter")
+LEGFORM_FOAM_THICKNESS = _c(0.025, "m", "EEVC WG17 legform flesh: 25 mm Confor foam (CF-45), as quoted in issue 6; "
+                            "not in shared/sources.md: *verify*")
+LEGFORM_SKIN_THICKNESS = _c(0.006, "m", "EEVC WG17 legform skin: 6 mm neoprene, as quoted in issue 6; not in "
+                            "shared/sources.md: *verify*")
+LEGFORM_GROUND_CLEARANCE = _c(
+    0.025, "m", f"{_EEVC_RECALLED}: the bottom of the legform 25 mm above the ground reference level at first "
+    f"contact (the legform flies freely; this only places the knee centre, 519 mm above the ground)")
+LEGFORM_ACCEL_OFFSET = _c(
+    0.066, "m", f"{_EEVC_RECALLED}: the upper-tibia accelerometer 66 mm below the knee centre, on the non-impacted "
+    f"side, sensitive axis in the impact direction (as quoted in issue 6's brief)")
+LEGFORM_SPEED = _c(40.0 / 3.6, "m/s", f"EEVC WG17 legform to bumper: 40 km/h ({_LEGFORM_MD})")
+
+_KNEE_CERT = ("ASSUMPTION: a certification-like characteristic, not fitted to the EEVC corridors (static knee "
+              "corridors are in no file of this project; the dynamic ones in shared/sources.md, bending 6.2-8.2 deg, "
+              "shear 3.5-6.0 mm, are not checked)")
+# Knee bending (moment-angle), odd in the angle: the TRL legform's bending element is a pair of deformable
+# steel 'ligaments' that yield; modelled as elastic with a steep rise to yield at ~3 deg, then a hardening
+# plateau reaching ~400 N m at the 15 deg limit.
+LEGFORM_KNEE_BENDING_ANGLE = tuple(_c(math.radians(a), "rad", f"{_KNEE_CERT}: bending angle {a:g} deg")
+                                   for a in (0.0, 3.0, 15.0, 30.0))
+LEGFORM_KNEE_BENDING_MOMENT = tuple(_c(m, "N m", f"{_KNEE_CERT}: bending moment {m:g} N m (elastic rise to yield "
+                                       f"at 3 deg, ~400 N m at the 15 deg EEVC limit, then hardening)")
+                                    for m in (0.0, 300.0, 400.0, 500.0))
+# Knee shear (force-displacement), odd in the displacement: the shear spring, stiff first millimetre, ~4 kN at
+# the 6 mm EEVC limit, then a steep end stop.
+LEGFORM_KNEE_SHEAR_DISP = tuple(_c(x * 1e-3, "m", f"{_KNEE_CERT}: shear displacement {x:g} mm")
+                                for x in (0.0, 1.0, 6.0, 8.0))
+LEGFORM_KNEE_SHEAR_FORCE = tuple(_c(f, "N", f"{_KNEE_CERT}: shear force {f:g} N (1.5 kN/mm to 1 mm, ~4 kN at the "
+                                    f"6 mm EEVC limit, end stop 4 kN/mm beyond)")
+                                 for f in (0.0, 1500.0, 4000.0, 12000.0))
+LEGFORM_KNEE_BENDING_DAMPING = _c(
+    10.0, "N m s/rad", "ASSUMPTION: ~10 % of critical damping of the first bending segment (100 N m/deg) against "
+    "the tibia about the knee (0.120 + 4.8 x 0.233^2 = 0.38 kg m^2), for numerical regularity at dt = 1e-4 s")
+LEGFORM_KNEE_SHEAR_DAMPING = _c(
+    450.0, "N s/m", "ASSUMPTION: ~10 % of critical damping of the first shear segment (1.5 kN/mm) against the "
+    "reduced mass of femur and tibia (8.6 x 4.8 / 13.4 = 3.1 kg), the TRL knee's shear damper made generic")
+# The flesh: 25 mm foam + 6 mm neoprene over the 35 mm tube, crossed with a horizontal front-end cylinder.
+# Contact patch ~ 2 pi pen sqrt(R_leg R_fe) (~3.6e3 mm^2 at 10 mm against a 50 mm bumper), times a foam
+# crush stress rising from ~0.3 MPa to densification at ~80 % of the 31 mm, then the tube bottoms out.
+_FLESH = ("ASSUMPTION: flesh (25 mm Confor foam + 6 mm neoprene) force-penetration for a crossed-cylinder "
+          "contact, patch area ~2 pi pen sqrt(R1 R2) times a ~0.3-0.5 MPa crush stress, densifying at ~25 mm; "
+          "not fitted to the foam's test data")
+LEGFORM_FLESH_PEN = tuple(_c(x * 1e-3, "m", f"{_FLESH}: penetration {x:g} mm")
+                          for x in (0.0, 5.0, 10.0, 20.0, 25.0, 28.0))
+LEGFORM_FLESH_FORCE = tuple(_c(f, "N", f"{_FLESH}: force {f:g} N")
+                            for f in (0.0, 400.0, 1100.0, 3500.0, 7000.0, 20000.0))
+LEGFORM_CONTACT_BLEND = _c(
+    0.001, "m", "ASSUMPTION (a regularisation): a front-end part near the knee presses on femur and tibia in the "
+    "proportion sigmoid((pen_femur - pen_tibia) / 1 mm), so its load does not jump between the segments; the real "
+    "legform's flesh is continuous over the knee")
