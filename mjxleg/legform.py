@@ -193,14 +193,26 @@ def contact_curves(p: P.Params):
 
 
 def _contact(lf: Legform, k: Kin, p: P.Params, veh_x, fe_radius):
-    """Penetration (3, 2) of each front-end part into each legform segment, with contact data."""
+    """Penetration (3, 2) of each front-end part into each legform segment, with contact data.
+
+    In front of a part's axis (separation ``sep_x >= 0``, the legform's side) the part is its cylinder:
+    ``pen = r_segment + r_part - |sep|``, pushed along ``sep``.  Behind the axis the part is a slab of the
+    cylinder's height reaching into the car: ``pen = r_segment + r_part - |sep_z| + |sep_x|``, pushed in +x.
+    Both agree at ``sep_x = 0``, so the penetration is continuous and keeps growing when the rigid 13.4 kg
+    legform drives deeper than the radii (the cylinder alone lets it pass through the part's axis: seen
+    with the Shape-1 bumper at 40 km/h, the force vanished at 116 mm).  Returns (pen, points, normals (3, 2, 2)).
+    """
     a, _ = _points(lf, k, lf.contact_body, lf.contact_a)
     b, _ = _points(lf, k, lf.contact_body, lf.contact_b)
     centre, fe_r, _, _ = _frontend_geometry(types.SimpleNamespace(frontend_radius=fe_radius), p, veh_x)
     t, q, sep = jax.vmap(lambda c: jax.vmap(F.closest_point_xz, in_axes=(0, 0, None))(a, b, c))(centre)
-    dist = F.safe_norm(sep)
-    pen = jnp.asarray(lf.contact_radius)[None, :] + fe_r[:, None] - dist
-    return pen, q, sep, dist
+    r = jnp.asarray(lf.contact_radius)[None, :] + fe_r[:, None]
+    front = sep[..., 0] >= 0.0
+    dist = F.safe_norm(jnp.stack([jnp.maximum(sep[..., 0], 0.0), sep[..., 1]], -1))
+    pen = jnp.where(front, r - dist, r - jnp.abs(sep[..., 1]) - sep[..., 0])
+    n_front = sep / jnp.maximum(F.safe_norm(sep), 1e-9)[..., None]
+    normal = jnp.where(front[..., None], n_front, jnp.array([1.0, 0.0], sep.dtype))
+    return pen, q, normal
 
 
 def custom_forces(lf: Legform, p: P.Params, k: Kin, pen_max, veh_x, fe_radius, curves):
@@ -219,7 +231,7 @@ def custom_forces(lf: Legform, p: P.Params, k: Kin, pen_max, veh_x, fe_radius, c
     """
     dtype = jnp.asarray(k.qpos).dtype
     qfrc = knee_qfrc(lf, k.qpos, k.qvel)
-    pen2, q, sep, dist = _contact(lf, k, p, veh_x, fe_radius)
+    pen2, q, n2 = _contact(lf, k, p, veh_x, fe_radius)
     wf = jax.nn.sigmoid((pen2[:, 0] - pen2[:, 1]) / float(C.LEGFORM_CONTACT_BLEND))
     win = jnp.stack([wf, 1.0 - wf], -1).astype(dtype)  # (3, 2) share of each part's force on femur, tibia
     pen = jnp.max(pen2, axis=1)
@@ -227,7 +239,6 @@ def custom_forces(lf: Legform, p: P.Params, k: Kin, pen_max, veh_x, fe_radius, c
     R = k.xmat[seg_body]
     local = jnp.einsum("...ji,...j->...i", R, q - k.xpos[seg_body])
     _, vq = _points(lf, k, seg_body, local)
-    n2 = sep / jnp.maximum(dist, 1e-9)[..., None]
     n3 = jnp.stack([n2[..., 0], jnp.zeros_like(n2[..., 0]), n2[..., 1]], -1)
     pen_rate = -jnp.sum(vq * n3, -1)                                   # the front-end stands still
     pen_max_new = jnp.maximum(pen_max, pen)

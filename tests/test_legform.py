@@ -166,3 +166,18 @@ def test_bad_input_raises_param_error(kw, field):
         L.simulate(**kw)
     if field != "frontend":
         assert "allowed range" in str(e.value)
+
+
+def test_legform_is_stopped_by_the_bumper_not_passed_through():
+    """Momentum check (reference: the bumper impulse must stop a 13.4 kg legform at 40 km/h): with the Shape-1
+    bumper alone, 80 mm below or above the knee, the legform's x velocity over the last 5 ms of 40 ms is above
+    -2 m/s (it started at -11.1 m/s).  Before the slab extension of the contact (legform._contact) the rigid
+    legform drove through the bumper's axis at 116 mm penetration, the force vanished and it kept -7.8 m/s."""
+    from mjxleg.studies import bumper_height
+
+    pb = P.stack([bumper_height.simplified_bumper(L.KNEE_HEIGHT + o) for o in (-0.08, 0.08)])
+    df, h = L.simulate("shape1", pb, duration=0.04, histories=True)
+    q, t = h["qpos"], h["time"]
+    v = (q[:, -1, 0] - q[:, -51, 0]) / (t[:, -1] - t[:, -51])
+    assert np.all(v > -2.0), v
+    assert (df["status"] == "ok").all()
