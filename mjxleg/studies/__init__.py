@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Callable
 
 from ..errors import ParamError
-from . import bunketorp1983, buttock_mass, kajzer, knee_criteria, quickstart
+from . import bumper_height, bunketorp1983, buttock_mass, kajzer, knee_criteria, quickstart
 
 STUDIES: dict[str, tuple[Callable, str]] = {
     "quickstart": (quickstart.run, quickstart.DESCRIPTION),
@@ -21,9 +21,10 @@ STUDIES: dict[str, tuple[Callable, str]] = {
     "kajzer": (kajzer.run, kajzer.DESCRIPTION),
     "bunketorp1983": (bunketorp1983.run, bunketorp1983.DESCRIPTION),
     "knee_criteria": (knee_criteria.run, knee_criteria.DESCRIPTION),
+    "bumper_height": (bumper_height.run, bumper_height.DESCRIPTION),
 }
 MODULES = {"quickstart": quickstart, "buttock_mass": buttock_mass, "kajzer": kajzer, "bunketorp1983": bunketorp1983,
-           "knee_criteria": knee_criteria}
+           "knee_criteria": knee_criteria, "bumper_height": bumper_height}
 
 
 def run(name: str, out_dir: str | Path, **kw):
