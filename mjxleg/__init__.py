@@ -43,7 +43,47 @@ def _enable_compilation_cache() -> None:
         pass
 
 
+def _atomic_cache_writes() -> None:
+    """Make the persistent cache's writes atomic: write a temporary file, then rename it.
+
+    jax 0.10's ``LRUCache.put`` writes an entry in place (``path.write_bytes``).  A reader in another
+    process (dask workers, a second run) can then load a half-written executable, and a writer
+    killed mid-write (``tests/test_resume_kill.py`` SIGKILLs a sweep) leaves a truncated one.
+    Deserialising either crashed the interpreter with a segmentation fault (seen once in CI, in
+    ``compilation_cache.get_executable_and_time``).  With a rename a reader sees no entry or a whole
+    one.  Falls back to jax's own ``put`` for caches with eviction or non-local paths, and when the
+    internals differ.
+    """
+    try:
+        from jax._src import lru_cache as _lru
+    except ImportError:  # pragma: no cover - other jax versions
+        return
+    original = getattr(_lru.LRUCache, "put", None)
+    suffix = getattr(_lru, "_CACHE_SUFFIX", None)
+    if original is None or suffix is None or getattr(original, "_mjxleg_atomic", False):
+        return
+
+    def put(self, key: str, value: bytes) -> None:
+        if not key or getattr(self, "eviction_enabled", True):
+            return original(self, key, value)
+        try:
+            final = _os.fspath(self.path / f"{key}{suffix}")
+        except TypeError:  # a non-local (epath) cache
+            return original(self, key, value)
+        if _os.path.exists(final):
+            return None
+        tmp = f"{final}.{_os.getpid()}.tmp"
+        with open(tmp, "wb") as fh:
+            fh.write(value)
+        _os.replace(tmp, final)
+        return None
+
+    put._mjxleg_atomic = True
+    _lru.LRUCache.put = put
+
+
 _enable_compilation_cache()
+_atomic_cache_writes()
 
 from . import constants  # noqa: E402
 from .api import SimResult, simulate, sweep  # noqa: E402
