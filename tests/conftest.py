@@ -1,6 +1,9 @@
-"""Shared fixtures.  Compiled rollouts are cached per Scenario for the whole session, so the
-suite compiles each scenario once; keep the number of distinct scenarios small."""
+"""Shared fixtures.  Compiled rollouts are cached per Scenario within a test module; the persistent
+compilation cache makes a later module's first call a cheap load, not a compile.  Keep the number of
+distinct scenarios small."""
 
+import gc
+import importlib
 import os
 
 os.environ.setdefault("MJXLEG_CACHE_DIR", os.path.join(os.path.expanduser("~"), ".cache", "mjxleg", "jax"))
@@ -17,3 +20,19 @@ SHORT = mjxleg.Scenario(anthropometry="us50m", setup="isolated", frontend="shape
 @pytest.fixture(scope="session")
 def short_scenario():
     return SHORT
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _free_compiled_executables():
+    """Drop every compiled executable after each test module (jax's caches, mjxleg's AOT calibration steps).
+
+    Each loaded XLA:CPU executable keeps memory mappings; the whole suite in one process reached the
+    kernel's vm.max_map_count (65530 here) near its end, and XLA then crashed with a segmentation fault
+    while loading one more executable from the persistent cache (seen in CI at test_sweep, 99 %).
+    """
+    yield
+    importlib.import_module("mjxleg.calibrate").clear_cache()
+    import jax
+
+    jax.clear_caches()
+    gc.collect()
