@@ -48,11 +48,11 @@ def _atomic_cache_writes() -> None:
 
     jax 0.10's ``LRUCache.put`` writes an entry in place (``path.write_bytes``).  A reader in another
     process (dask workers, a second run) can then load a half-written executable, and a writer
-    killed mid-write (``tests/test_resume_kill.py`` SIGKILLs a sweep) leaves a truncated one.
-    Deserialising either crashed the interpreter with a segmentation fault (seen once in CI, in
-    ``compilation_cache.get_executable_and_time``).  With a rename a reader sees no entry or a whole
-    one.  Falls back to jax's own ``put`` for caches with eviction or non-local paths, and when the
-    internals differ.
+    killed mid-write (``tests/test_resume_kill.py`` SIGKILLs a sweep) leaves a truncated one.  With a
+    rename a reader sees no entry or a whole one.  Falls back to jax's own ``put`` for caches with
+    eviction or non-local paths, and when the internals differ.  (A CI segfault in
+    ``compilation_cache.get_executable_and_time`` first blamed on this was the kernel's map limit:
+    ``tests/conftest.py``.)
     """
     try:
         from jax._src import lru_cache as _lru
