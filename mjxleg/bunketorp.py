@@ -41,6 +41,7 @@ import pandas as pd
 from . import constants as C
 from . import params as P
 from .errors import ParamError
+from .forces import series_curve  # noqa: F401  (re-exported: the JAX twin of series)
 from .scenario import Scenario
 
 ASSET_DIR = Path(__file__).resolve().parent.parent / "assets"
@@ -62,8 +63,6 @@ BOTTOM_POINT_FRACTION = 0.1  # tissue_curve's last point: 10 % of the thickness 
 FORCE_SCALE = "bumper_force_scale"
 STROKE_SCALE = "bumper_stroke_scale"
 FIT_BOUNDS = MappingProxyType({FORCE_SCALE: (0.01, 10.0), STROKE_SCALE: (0.2, 5.0)})
-SERIES_POINT_STEP = 1e-6  # m, series_curve: point i is moved i x 1 um so penetrations increase strictly (a definition)
-SERIES_END_FRACTION = 0.1  # series_curve's last point: 10 % above the largest breakpoint force (a definition)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -224,27 +223,6 @@ def leg_tissue_curve() -> np.ndarray:
 def thigh_tissue_curve() -> np.ndarray:
     """The 30 mm thigh layer of seed 000 (``constants.BUNKETORP_THIGH_TISSUE_*``)."""
     return tissue_curve(float(C.BUNKETORP_THIGH_TISSUE_STIFFNESS), float(C.BUNKETORP_THIGH_TISSUE_THICKNESS))
-
-
-def _jnp_deflection(curve, force):
-    """:func:`_deflection` in JAX (traceable): the penetration of ``curve`` at ``force``."""
-    x, y = curve[0], curve[1]
-    slope = (y[-1] - y[-2]) / (x[-1] - x[-2])
-    return jnp.where(force > y[-1], x[-1] + (force - y[-1]) / slope, jnp.interp(force, y, x))
-
-
-def series_curve(curve_a, curve_b) -> jnp.ndarray:
-    """:func:`series` in JAX, traceable and differentiable in both curves (for the calibration), on a fixed
-    number of points: ``n_a + n_b`` (the ``n_a + n_b - 1`` breakpoint forces of both curves, sorted, and one
-    point ``SERIES_END_FRACTION`` above the largest, so the last segment carries the combined extrapolation
-    slope).  Where both curves share a breakpoint force, point ``i`` is moved ``i * SERIES_POINT_STEP`` so the
-    penetrations increase strictly (at most a few micrometres).  No validation: the curves must be valid for
-    :func:`series` (strictly increasing forces); ``tests/test_bunketorp.py`` checks it against :func:`series`."""
-    a, b = jnp.asarray(curve_a), jnp.asarray(curve_b)
-    force = jnp.sort(jnp.concatenate([a[1], b[1, 1:]]))
-    force = jnp.concatenate([force, force[-1:] * (1.0 + SERIES_END_FRACTION)])
-    pen = _jnp_deflection(a, force) + _jnp_deflection(b, force)
-    return jnp.stack([pen + SERIES_POINT_STEP * jnp.arange(force.shape[0], dtype=pen.dtype), force])
 
 
 STRUCTURE_POINTS = max(len(c[0]) for c in C.BUNKETORP_BUMPER_CURVES.values())

@@ -75,6 +75,33 @@ def piecewise_linear(x: jax.Array, xs: jax.Array, ys: jax.Array) -> jax.Array:
     return jnp.where(x > xs[-1], ys[-1] + slope * (x - xs[-1]), inside)
 
 
+SERIES_POINT_STEP = 1e-6  # m, series_curve: point i is moved i x 1 um so penetrations increase strictly (a definition)
+SERIES_END_FRACTION = 0.1  # series_curve's last point: 10 % above the largest breakpoint force (a definition)
+
+
+def _jnp_deflection(curve, force):
+    """The inverse of a loading curve (traceable): the penetration of ``curve`` at ``force``, extrapolated
+    linearly beyond the last point with its slope (as :func:`piecewise_linear`)."""
+    x, y = curve[0], curve[1]
+    slope = (y[-1] - y[-2]) / (x[-1] - x[-2])
+    return jnp.where(force > y[-1], x[-1] + (force - y[-1]) / slope, jnp.interp(force, y, x))
+
+
+def series_curve(curve_a, curve_b) -> jnp.ndarray:
+    """Two loading curves in series (the same force, the deflections added), as ``bunketorp.series``, in JAX:
+    traceable and differentiable in both curves (for the calibration), on a fixed number of points,
+    ``n_a + n_b`` (the ``n_a + n_b - 1`` breakpoint forces of both curves, sorted, and one point
+    ``SERIES_END_FRACTION`` above the largest, so the last segment carries the combined extrapolation slope).
+    Where both curves share a breakpoint force, point ``i`` is moved ``i * SERIES_POINT_STEP`` so the
+    penetrations increase strictly (at most a few micrometres).  No validation: the curves must be valid for
+    ``bunketorp.series`` (strictly increasing forces); ``tests/test_bunketorp.py`` checks the two agree."""
+    a, b = jnp.asarray(curve_a), jnp.asarray(curve_b)
+    force = jnp.sort(jnp.concatenate([a[1], b[1, 1:]]))
+    force = jnp.concatenate([force, force[-1:] * (1.0 + SERIES_END_FRACTION)])
+    pen = _jnp_deflection(a, force) + _jnp_deflection(b, force)
+    return jnp.stack([pen + SERIES_POINT_STEP * jnp.arange(force.shape[0], dtype=pen.dtype), force])
+
+
 def hysteresis_force(pen, pen_max, xs, ys, elastic_fraction):
     """Force of a loading curve with linear unloading (MADYMO-style hysteresis).
 

@@ -17,7 +17,7 @@ isolated set-up (``rollout.initial_carry``) the front-end stands still and the l
 ``-speed`` along x towards it, its flesh ``constants.INITIAL_GAP`` from the nearest front-end part at
 t = 0.  The front-end is ``rollout``'s: bumper, BLE and lower bumper stiffener, horizontal cylinders
 along y whose heights, set-backs and curves come from a ``Params`` (``params.default_params(frontend)``).
-Each part's characteristic acts in series with the legform flesh (``bunketorp.series_curve``), with the
+Each part's characteristic acts in series with the legform flesh (``forces.series_curve``), with the
 front-end's hysteresis, damping and friction as in ``rollout.custom_forces``; the flesh is thus the
 contact characteristic of issue 6.
 
@@ -57,7 +57,6 @@ from . import criteria
 from . import forces as F
 from . import metrics as M
 from . import params as P
-from .bunketorp import series_curve
 from .errors import ParamError
 from .rollout import Kin, _accumulate, _frontend_geometry, _points, kin_from_mjx, kin_from_mujoco
 
@@ -189,7 +188,7 @@ def contact_curves(p: P.Params):
     """The three front-end characteristics (stiffness-scaled) in series with the flesh, (3, 2, n)."""
     _, _, curves, scale = _frontend_geometry(types.SimpleNamespace(frontend_radius=jnp.zeros(3)), p, 0.0)
     flesh = jnp.asarray(FLESH_CURVE, curves.dtype)
-    return jax.vmap(lambda cv, s: series_curve(jnp.stack([cv[0], cv[1] * s]), flesh))(curves, scale)
+    return jax.vmap(lambda cv, s: F.series_curve(jnp.stack([cv[0], cv[1] * s]), flesh))(curves, scale)
 
 
 def _contact(lf: Legform, k: Kin, p: P.Params, veh_x, fe_radius):

@@ -242,7 +242,7 @@ def run(out_dir: Path, *, quick: bool = False) -> pd.DataFrame:
     leg, leg_snap = _run_legform(quick)
     snaps.update(leg_snap)
     df = _regulation(pd.concat([human, leg], ignore_index=True))
-    summary = df[COLUMNS].sort_values(["model", "variant", "bumper_offset_mm"], key=None, kind="stable")
+    summary = df[COLUMNS]
     order = {m: i for i, m in enumerate(MODELS)}
     vorder = {v: i for i, v in enumerate(VARIANTS)}
     summary = summary.iloc[np.lexsort((summary["bumper_offset_mm"].to_numpy(),
