@@ -77,6 +77,7 @@ SCENARIO_SCHEMA: Mapping[str, tuple] = {
     "ankle_locked": ("bool",),
     "impact_side": ("choice", tuple(model_lib.IMPACT_SIDES)),  # "medial" only with setup = "kajzer"
     "fracture": ("choice", tuple(fracture_lib.CRITERIA)),
+    "engine": ("choice", tuple(S.ENGINES)),
     "timestep": ("number", 1e-6, 1e-3, "s", True),
     "duration": ("number", 0.0, 1.0, "s", False),
 }

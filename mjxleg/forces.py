@@ -10,9 +10,22 @@ import jax
 import jax.numpy as jnp
 
 
+def dot_last(a: jax.Array, b: jax.Array) -> jax.Array:
+    """``sum(a * b, -1)`` written out term by term over a short last axis (2 to 6).
+
+    XLA:CPU runs small reductions over the minor axis of a batch slowly (measured: 300 us for a
+    (256, 13, 3, 3) multiply-sum against 7 us written out); the written-out sum is elementwise."""
+    n = jnp.shape(a)[-1] if jnp.ndim(a) else jnp.shape(b)[-1]
+    a, b = jnp.broadcast_arrays(a, b)
+    out = a[..., 0] * b[..., 0]
+    for k in range(1, n):
+        out = out + a[..., k] * b[..., k]
+    return out
+
+
 def safe_norm(v: jax.Array, axis: int = -1, eps: float = 1e-12) -> jax.Array:
     """Euclidean norm with a finite gradient at 0."""
-    sq = jnp.sum(v * v, axis=axis)
+    sq = dot_last(v, v) if axis in (-1, jnp.ndim(v) - 1) and 1 < jnp.shape(v)[-1] <= 6 else jnp.sum(v * v, axis=axis)
     ok = sq > eps * eps
     return jnp.where(ok, jnp.sqrt(jnp.where(ok, sq, 1.0)), 0.0)
 
@@ -68,11 +81,18 @@ def rupture_damage(peak_strain: jax.Array, rupture_strain: jax.Array, width: jax
 def piecewise_linear(x: jax.Array, xs: jax.Array, ys: jax.Array) -> jax.Array:
     """Piecewise-linear interpolation through ``(xs, ys)``, extrapolated linearly beyond the last point.
 
-    Below ``xs[0]`` it returns ``ys[0]``.  ``xs`` must be increasing.
+    Below ``xs[0]`` it returns ``ys[0]``.  ``xs`` must increase strictly (``params`` checks the curves).
+    Written as ``ys[0] + sum_k slope_k * clip(x - xs[k], 0, xs[k+1] - xs[k])`` plus the last slope beyond
+    ``xs[-1]``: the same values as ``jnp.interp``, but elementwise (``jnp.interp`` is a search loop,
+    a while loop per call inside the rollout's step on XLA:CPU).
     """
-    inside = jnp.interp(x, xs, ys)
-    slope = (ys[-1] - ys[-2]) / (xs[-1] - xs[-2])
-    return jnp.where(x > xs[-1], ys[-1] + slope * (x - xs[-1]), inside)
+    xs, ys = jnp.asarray(xs), jnp.asarray(ys)
+    dx = xs[1:] - xs[:-1]
+    slope = (ys[1:] - ys[:-1]) / dx
+    out = ys[0] + jnp.zeros_like(x)
+    for k in range(xs.shape[0] - 1):
+        out = out + slope[k] * jnp.clip(x - xs[k], 0.0, dx[k])
+    return out + slope[-1] * jnp.maximum(x - xs[-1], 0.0)
 
 
 SERIES_POINT_STEP = 1e-6  # m, series_curve: point i is moved i x 1 um so penetrations increase strictly (a definition)
@@ -166,9 +186,9 @@ def closest_point_xz(a: jax.Array, b: jax.Array, c_xz: jax.Array):
     Returns:
       (parameter t in [0, 1], point on the segment (3,), x-z separation vector (2,)).
     """
-    ab = (b - a)[jnp.array([0, 2])]
-    ac = c_xz - a[jnp.array([0, 2])]
-    den = jnp.maximum(jnp.dot(ab, ab), 1e-12)
-    t = jnp.clip(jnp.dot(ac, ab) / den, 0.0, 1.0)
-    q = a + t * (b - a)
-    return t, q, q[jnp.array([0, 2])] - c_xz
+    abx, abz = b[..., 0] - a[..., 0], b[..., 2] - a[..., 2]   # components written out (no gathers or dots)
+    acx, acz = c_xz[..., 0] - a[..., 0], c_xz[..., 1] - a[..., 2]
+    den = jnp.maximum(abx * abx + abz * abz, 1e-12)
+    t = jnp.clip((acx * abx + acz * abz) / den, 0.0, 1.0)
+    q = a + t[..., None] * (b - a)
+    return t, q, jnp.stack([q[..., 0] - c_xz[..., 0], q[..., 2] - c_xz[..., 1]], axis=-1)

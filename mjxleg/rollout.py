@@ -25,6 +25,7 @@ import numpy as np
 from mujoco import mjx
 
 from . import constants as C
+from . import dynamics
 from . import forces as F
 from . import fracture as fracture_lib
 from . import metrics as M
@@ -72,7 +73,8 @@ def _points(lm: LegModel, k: Kin, body, local):
     """World position and velocity of points rigidly attached to ``body`` (static or traced ids)."""
     body = jnp.asarray(body)
     R = k.xmat[body]
-    p = k.xpos[body] + jnp.einsum("...ij,...j->...i", R, local)
+    local = jnp.asarray(local)
+    p = k.xpos[body] + sum(R[..., :, j] * local[..., None, j] for j in range(3))  # R @ local, written out
     root = jnp.asarray(lm.mj.body_rootid)[body]
     cv = k.cvel[body]
     v = cv[..., 3:] + jnp.cross(cv[..., :3], p - k.subtree_com[root])
@@ -80,9 +82,15 @@ def _points(lm: LegModel, k: Kin, body, local):
 
 
 def _accumulate(nbody, k: Kin, bodies, points, forces):
+    """``xfrc_applied`` (nbody, 6): the forces at ``points`` on ``bodies`` (static ids) as wrenches at
+    each body's ``xipos``.  The sum per body is written out over the static rows (a scatter-add is
+    a separate, slow loop on XLA:CPU)."""
+    bodies = np.asarray(bodies)
     torque = jnp.cross(points - k.xipos[bodies], forces)
     w = jnp.concatenate([forces, torque], axis=-1)
-    return jnp.zeros((nbody, 6), w.dtype).at[bodies].add(w)
+    zero = jnp.zeros(6, w.dtype)
+    rows = [[int(r) for r in np.flatnonzero(bodies == b)] for b in range(nbody)]
+    return jnp.stack([sum((w[r] for r in rr[1:]), w[rr[0]]) if rr else zero for rr in rows])
 
 
 def _frontend_geometry(lm: LegModel, p: Params, veh_x):
@@ -145,7 +153,7 @@ def limb_forces(lm: LegModel, limb, p: Params, k: Kin, peak_prev, dtype, alpha=1
     dvec = pt - pf
     length = F.safe_norm(dvec)
     u = dvec / jnp.maximum(length, 1e-9)[:, None]
-    lvel = jnp.sum((vt - vf) * u, -1)
+    lvel = F.dot_last(vt - vf, u)
     rest = jnp.asarray(lg.rest_length, dtype)
     strain_now = length / rest - 1.0
     peak = jnp.maximum(peak_prev, strain_now)
@@ -163,11 +171,11 @@ def limb_forces(lm: LegModel, limb, p: Params, k: Kin, peak_prev, dtype, alpha=1
     ppt = k.xpos[limb.lig_tibia_body] + plane_local @ Rt.T
     nrm = normal_local @ Rt.T
     centre = cf[which]
-    pen = limb.condyle_radius - jnp.sum((centre - ppt) * nrm, -1)
+    pen = limb.condyle_radius - F.dot_last(centre - ppt, nrm)
     cpt = centre - limb.condyle_radius * nrm
     _, vc_f = _points(lm, k, np.full(4, limb.lig_femur_body), _to_local(k, limb.lig_femur_body, cpt))
     _, vc_t = _points(lm, k, np.full(4, limb.lig_tibia_body), _to_local(k, limb.lig_tibia_body, cpt))
-    pen_rate = -jnp.sum((vc_f - vc_t) * nrm, -1)
+    pen_rate = -F.dot_last(vc_f - vc_t, nrm)
     fn = F.penalty_contact(pen, pen_rate, p.condyle_stiffness, p.condyle_damping)
     bodies += [np.full(4, limb.lig_femur_body), np.full(4, limb.lig_tibia_body)]
     pts += [cpt, cpt]
@@ -226,14 +234,14 @@ def custom_forces(lm: LegModel, sc: Scenario, p: Params, k: Kin, fs: ForceState)
     n2 = sep / jnp.maximum(dist, 1e-9)[..., None]
     n3 = jnp.stack([n2[..., 0], jnp.zeros_like(n2[..., 0]), n2[..., 1]], -1)
     vrel = vq - jnp.stack([fs.veh_v, 0.0 * fs.veh_v, 0.0 * fs.veh_v])
-    pen_rate_fe = -jnp.sum(vrel * n3, -1)
+    pen_rate_fe = -F.dot_last(vrel, n3)
     pen_max = jnp.maximum(fs.fe_pen_max, pen_fe)
     f_el = jax.vmap(lambda pe, pm, cv, s: F.hysteresis_force(pe, pm, cv[0], cv[1] * s, p.frontend_elastic_fraction))(
         pen_fe, pen_max, curves, scale)
     fn_fe = jnp.where(pen_fe > 0, jnp.maximum(f_el + p.frontend_damping * pen_rate_fe, 0.0), 0.0)
     if not np.all(lm.frontend_active):  # the Kajzer rig: only the impactor strikes
         fn_fe = fn_fe * jnp.asarray(lm.frontend_active, dtype)[:, None]
-    vt_fe = vrel - jnp.sum(vrel * n3, -1, keepdims=True) * n3
+    vt_fe = vrel + pen_rate_fe[..., None] * n3
     ft_fe = F.regularized_friction(vt_fe, fn_fe, p.car_friction, float(C.FRICTION_VEL_EPS))
     f_leg = fn_fe[..., None] * n3 + ft_fe
     bodies.append(seg_body.reshape(-1))
@@ -319,7 +327,8 @@ def _to_local(k: Kin, body, p):
     """World point -> local coordinates of ``body``."""
     body = jnp.asarray(body)
     R = k.xmat[body]
-    return jnp.einsum("...ji,...j->...i", R, p - k.xpos[body])
+    d = p - k.xpos[body]
+    return sum(R[..., j, :] * d[..., j, None] for j in range(3))  # R.T @ d, written out
 
 
 # ----------------------------------------------------------------------------------------------
@@ -469,7 +478,8 @@ def _impact_point(lm: LegModel, p: Params):
 
 def initial_carry(lm: LegModel, sc: Scenario, m: mjx.Model, p: Params) -> Carry:
     """State at t = 0: knee settled, leg (isolated) or vehicle (standing) at ``p.speed``."""
-    d = mjx.make_data(m)
+    tree = dynamics.tree_of(lm.mj) if sc.engine == "tree" else None
+    d = dynamics.initial_state(tree, m.body_mass.dtype) if tree is not None else mjx.make_data(m)
     q_knee = settle_knee(lm, p).astype(d.qpos.dtype)
     # every leg has the same knee equilibrium (the right leg's joint axes are mirrored, model._limb_xml)
     for limb in lm.limbs:
@@ -480,9 +490,12 @@ def initial_carry(lm: LegModel, sc: Scenario, m: mjx.Model, p: Params) -> Carry:
         veh_v = jnp.zeros((), dtype)
     else:
         veh_v = jnp.asarray(p.speed, dtype)
-    d = mjx.fwd_position(m, d)
-    d = mjx.fwd_velocity(m, d)
-    k = kin_from_mjx(d)
+    if tree is not None:
+        k, _ = kinematics(lm, tree, m, d)
+    else:
+        d = mjx.fwd_position(m, d)
+        d = mjx.fwd_velocity(m, d)
+        k = kin_from_mjx(d)
     pen0, *_ = frontend_penetration(lm, k, p, jnp.asarray(0.0, dtype))
     pen0 = jnp.where(jnp.asarray(lm.frontend_active)[:, None] > 0, pen0, -jnp.inf)  # parts that strike
     veh_x0 = -(jnp.max(pen0) + float(C.INITIAL_GAP))
@@ -529,9 +542,24 @@ def next_force_state(sc: Scenario, p: Params, fs: ForceState, aux: dict, t0) -> 
     return ForceState(veh_x, veh_v, aux["fe_pen_max"], aux["lig_peak_strain"], frac)
 
 
-def physics_step(lm: LegModel, sc: Scenario, m: mjx.Model, p: Params, d: mjx.Data, fs: ForceState):
-    """Advance ``d`` by one step with the custom forces; returns (d_new, fs_new, aux, kin_at_t)."""
+def kinematics(lm: LegModel, tree: dynamics.Tree, m: mjx.Model, d: dynamics.State):
+    """``Kin`` at the state ``d`` with the fast engine, and its stage-1 quantities for the step."""
+    out, s1 = dynamics.forward(tree, d.q, d.v, m.body_mass, m.body_inertia)
+    return Kin(out["qpos"], s1.qvel, out["xpos"], out["xmat"], out["xipos"], out["cvel"], out["subtree_com"]), s1
+
+
+def physics_step(lm: LegModel, sc: Scenario, m: mjx.Model, p: Params, d, fs: ForceState):
+    """Advance ``d`` by one step with the custom forces; returns (d_new, fs_new, aux, kin_at_t).
+
+    ``d`` is a ``dynamics.State`` (engine ``"tree"``) or an ``mjx.Data`` (engine ``"mjx"``).
+    """
     t0 = d.time
+    if sc.engine == "tree":
+        tree = dynamics.tree_of(lm.mj)
+        k, s1 = kinematics(lm, tree, m, d)
+        qfrc, xfrc, aux = custom_forces(lm, sc, p, k, fs)
+        d = dynamics.step(tree, d, s1, qfrc, xfrc)
+        return d, next_force_state(sc, p, fs, aux, t0), aux, k
     d = mjx.fwd_position(m, d)
     d = mjx.fwd_velocity(m, d)
     k = kin_from_mjx(d)
@@ -682,21 +710,28 @@ def run_batch(lm: LegModel, sc: Scenario, m0: mjx.Model, pb: Params, checkpoint:
     def one(c, pp):
         return make_step(lm, sc, variant_model(lm, m0, pp), pp)(c, None)
 
-    vstep = jax.vmap(one)
+    # The batch axis is the last one of every carried array (``in_axes=-1``): XLA:CPU then keeps
+    # each per-variant component contiguous over the batch, and the step is elementwise loops
+    # over the variants with no layout transposes (mjxleg.dynamics).
+    last = functools.partial(jax.tree_util.tree_map, lambda x: jnp.moveaxis(x, 0, -1))
+    first = functools.partial(jax.tree_util.tree_map, lambda x: jnp.moveaxis(x, -1, 0))
+    pb_last = last(pb)
+    vstep = jax.vmap(one, in_axes=-1, out_axes=-1)
     if checkpoint:
         vstep = jax.checkpoint(vstep)
 
-    def inner(c, _):
-        return vstep(c, pb)
+    def inner(c, i):
+        with dynamics.fence(i >= 0):
+            return vstep(c, pb_last)
 
     def chunk(c, _):
-        c, recs = jax.lax.scan(inner, c, None, length=sc.record_every)
+        c, recs = jax.lax.scan(inner, c, jnp.arange(sc.record_every))
         return c, jax.tree_util.tree_map(lambda x: x[0], recs)
 
-    c0 = jax.vmap(init)(pb)
+    c0 = last(jax.vmap(init)(pb))
     cN, recs = jax.lax.scan(chunk, c0, None, length=sc.nrec)
-    metrics = jax.vmap(lambda c: finalize(lm, c, sc.timestep))(cN)
-    return metrics, jax.tree_util.tree_map(lambda x: jnp.swapaxes(x, 0, 1), recs)
+    metrics = jax.vmap(lambda c: finalize(lm, c, sc.timestep))(first(cN))
+    return metrics, jax.tree_util.tree_map(lambda x: jnp.moveaxis(x, -1, 0), recs)
 
 
 @functools.lru_cache(maxsize=32)

@@ -14,6 +14,7 @@ from . import model as model_lib
 from .errors import ParamError
 
 SETUPS = ("isolated", "standing", "full_body", "kajzer")
+ENGINES = ("tree", "mjx")  # rollout dynamics: mjxleg.dynamics (default) or MJX itself
 SETUP_BODY = {"full_body": "full", "kajzer": "kajzer", "standing": "standing"}  # setup -> model.build body
 # (default "limb")
 RIG_CHANNELS = ("rig_shear", "rig_bending", "support_force", "plate_x", "impactor_force")
@@ -66,6 +67,9 @@ class Scenario:
       fracture: seed 000's fracturable joints on every bone section (``mjxleg.fracture``):
         ``"none"`` (the default: intact bones, as seeds 002 and 004), ``"force_duration"`` (the
         seed's time-to-fracture criterion) or ``"moment"`` (a section moment threshold).
+      engine: ``"tree"`` (the default: ``mjxleg.dynamics``, MuJoCo's smooth dynamics unrolled over
+        the static kinematic tree, ~30x faster on CPU) or ``"mjx"`` (MJX's own ``fwd_position`` ...
+        ``euler``).  Both give the same physics to float rounding (tests/test_dynamics.py).
     """
 
     anthropometry: str = "us50m"
@@ -79,6 +83,7 @@ class Scenario:
     record_every: int = 10
     impact_side: str = "lateral"
     fracture: str = "none"
+    engine: str = "tree"
 
     def __post_init__(self):
         if self.anthropometry not in C.ANTHROPOMETRIES:
@@ -93,6 +98,8 @@ class Scenario:
                              f"'kajzer', got {self.impact_side!r} for setup {self.setup!r}")
         if self.fracture not in fracture_lib.CRITERIA:
             raise ParamError(f"fracture must be one of {fracture_lib.CRITERIA}, got {self.fracture!r}")
+        if self.engine not in ENGINES:
+            raise ParamError(f"engine must be one of {ENGINES}, got {self.engine!r}")
         if self.ligament_set not in ("wittek2000", "lenhart2015"):
             raise ParamError(f"ligament_set must be 'wittek2000' or 'lenhart2015', got {self.ligament_set!r}")
         if not (isinstance(self.timestep, (int, float)) and 1e-6 <= self.timestep <= 1e-3):

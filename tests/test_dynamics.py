@@ -1,0 +1,143 @@
+"""The fast engine (``mjxleg.dynamics``, ``Scenario(engine="tree")``) against MJX on the same model.
+
+Reference: MJX's ``fwd_position`` + ``fwd_velocity`` + ``fwd_acceleration`` + ``euler`` (the
+``engine="mjx"`` path of ``rollout.physics_step``), at a perturbed state with non-zero velocities
+and applied forces, for every set-up (free, ball, slide and hinge joints; branched tree; joint
+springs and dampers of the Kajzer rig).  MuJoCo C is the reference of the whole rollout in
+tests/test_mujoco_c.py, which runs the default engine.
+Tolerances (float32): positions 1e-5 m, orientations 1e-5, velocities 1e-4 of their scale,
+accelerations 1e-3 of their scale (measured: ~1e-7, ~1e-7, ~1e-6, ~1e-5).
+"""
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+from mujoco import mjx
+
+from mjxleg import dynamics, rollout
+from mjxleg.errors import ParamError
+from mjxleg.scenario import Scenario
+
+POS_ATOL = 1e-5
+REL_VEL = 1e-4
+REL_ACC = 1e-3
+
+
+def _state(lm, seed):
+    """A perturbed state: every joint moved and moving, quaternions off identity."""
+    rng = np.random.default_rng(seed)
+    qpos = np.array(lm.mj.qpos0, float)
+    for j in range(lm.mj.njnt):
+        a, t = lm.mj.jnt_qposadr[j], lm.mj.jnt_type[j]
+        if t == mujoco.mjtJoint.mjJNT_FREE:
+            qpos[a:a + 3] += rng.normal(0, 0.05, 3)
+            q = np.array([1.0, *rng.normal(0, 0.1, 3)])
+            qpos[a + 3:a + 7] = q / np.linalg.norm(q)
+        elif t == mujoco.mjtJoint.mjJNT_BALL:
+            q = np.array([1.0, *rng.normal(0, 0.1, 3)])
+            qpos[a:a + 4] = q / np.linalg.norm(q)
+        else:
+            qpos[a] += rng.normal(0, 0.02)
+    qvel = rng.normal(0, 1.0, lm.mj.nv)
+    qfrc = rng.normal(0, 20.0, lm.mj.nv)
+    xfrc = rng.normal(0, 50.0, (lm.mj.nbody, 6))
+    xfrc[0] = 0.0
+    return qpos, qvel, qfrc, xfrc
+
+
+def _both(sc, seed=0, butt_mass=2.5):
+    lm = sc.model()
+    m0 = mjx.put_model(lm.mj, impl="jax")
+    if lm.buttock_body >= 0:
+        m0 = m0.replace(body_mass=m0.body_mass.at[lm.buttock_body].set(butt_mass))
+    qpos, qvel, qfrc, xfrc = (jnp.asarray(x, jnp.float32) for x in _state(lm, seed))
+    tree = dynamics.tree_of(lm.mj)
+
+    @jax.jit
+    def fast(qpos, qvel, qfrc, xfrc):
+        out, s1 = dynamics.forward(tree, qpos, qvel, m0.body_mass, m0.body_inertia)
+        new = dynamics.step(tree, dynamics.State.of(qpos, qvel, jnp.zeros(())), s1, qfrc, xfrc)
+        return out, new.qpos, new.qvel
+
+    @jax.jit
+    def ref(qpos, qvel, qfrc, xfrc):
+        d = mjx.make_data(m0).replace(qpos=qpos, qvel=qvel)
+        d = mjx.fwd_position(m0, d)
+        d = mjx.fwd_velocity(m0, d)
+        out = dict(qpos=d.qpos, xpos=d.xpos, xmat=d.xmat, xipos=d.xipos, subtree_com=d.subtree_com, cvel=d.cvel)
+        d = d.replace(qfrc_applied=qfrc, xfrc_applied=xfrc)
+        d = mjx.fwd_actuation(m0, d)
+        d = mjx.fwd_acceleration(m0, d)
+        d = mjx.euler(m0, d.replace(qacc=d.qacc_smooth))
+        return out, d.qpos, d.qvel
+
+    return lm, fast(qpos, qvel, qfrc, xfrc), ref(qpos, qvel, qfrc, xfrc), qvel
+
+
+@pytest.mark.parametrize("setup", ["isolated", "standing", "full_body", "kajzer"])
+def test_step_matches_mjx(setup):
+    sc = Scenario(setup=setup) if setup != "kajzer" else Scenario(setup="kajzer", ankle_locked=True)
+    lm, (out, qpos1, qvel1), (ref, qpos1_r, qvel1_r), qvel0 = _both(sc)
+    for key in ("xpos", "xipos", "subtree_com"):
+        err = float(jnp.max(jnp.abs(out[key] - ref[key])))
+        assert err < POS_ATOL, f"{setup}: {key} differs by {err:.3g} m"
+    err = float(jnp.max(jnp.abs(out["xmat"] - ref["xmat"])))
+    assert err < POS_ATOL, f"{setup}: xmat differs by {err:.3g}"
+    vscale = float(jnp.max(jnp.abs(ref["cvel"])))
+    err = float(jnp.max(jnp.abs(out["cvel"] - ref["cvel"])))
+    assert err < REL_VEL * vscale, f"{setup}: cvel differs by {err:.3g} (scale {vscale:.3g})"
+    # one Euler step: the velocity change is h * qacc, compared relative to its own scale
+    h = lm.mj.opt.timestep
+    acc, acc_r = (qvel1 - qvel0) / h, (qvel1_r - qvel0) / h
+    ascale = float(jnp.max(jnp.abs(acc_r)))
+    err = float(jnp.max(jnp.abs(acc - acc_r)))
+    assert ascale > 1.0  # the forces really accelerate the model
+    assert err < REL_ACC * ascale, f"{setup}: qacc differs by {err:.3g} (scale {ascale:.3g})"
+    err = float(jnp.max(jnp.abs(qpos1 - qpos1_r)))
+    assert err < POS_ATOL, f"{setup}: integrated qpos differs by {err:.3g}"
+
+
+def test_batched_rollout_matches_mjx_engine():
+    """The whole batched rollout (fenced per-body kinematics, batch-minor carry) against the MJX engine."""
+    base = Scenario(anthropometry="cn50m", duration=0.004, record=("qpos", "part_force"), record_every=4)
+    out = {}
+    import mjxleg
+
+    for eng in ("tree", "mjx"):
+        sc = dataclasses.replace(base, engine=eng)
+        df = mjxleg.sweep(sc, {"butt_mass": np.array([0.0, 7.0])}, chunk_size=2, progress=False)
+        out[eng] = df
+    for col in ("bumper_force_kN", "femur_mid_moment_Nm", "mcl_elongation_mm"):
+        a, b = out["tree"][col].to_numpy(), out["mjx"][col].to_numpy()
+        assert np.all(np.abs(a - b) <= 1e-3 * np.abs(b).max() + 1e-6), f"{col}: tree {a} against mjx {b}"
+    assert out["tree"]["bumper_force_kN"].min() > 0.5  # 4 ms is into the impact
+
+
+def test_unsupported_features_are_named():
+    lm = Scenario().model()
+    m = mujoco.MjModel.from_xml_string(lm.xml)
+    m.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    m.tendon_stiffness[0] = 10.0
+    with pytest.raises(NotImplementedError, match="integrator.*tendon springs"):
+        dynamics.tree_of(m)
+
+
+def test_unknown_engine_is_refused():
+    with pytest.raises(ParamError, match="engine must be one of"):
+        Scenario(engine="warp")
+
+
+def test_batch_of_one_and_unbatched_paths_agree():
+    """``compiled_rollout`` runs a batch of one unbatched (no fence) and larger batches fenced."""
+    import mjxleg
+
+    sc = Scenario(anthropometry="cn50m", duration=0.004)
+    one = mjxleg.sweep(sc, {"butt_mass": np.array([3.0])}, chunk_size=1, progress=False)
+    two = mjxleg.sweep(sc, {"butt_mass": np.array([3.0, 3.0])}, chunk_size=2, progress=False)
+    for col in ("bumper_force_kN", "tibia_up_moment_Nm"):
+        assert abs(one[col].iloc[0] - two[col].iloc[0]) <= 1e-4 * abs(two[col].iloc[0]) + 1e-6
+    assert rollout.TRACE_COUNT["rollout"] >= 2
