@@ -15,12 +15,14 @@ and MuJoCo C's ``mj_step1``/``mj_step2``:
 
 Why not MJX itself: MJX's generic code (``scan.body_tree`` over depth levels, small ``sum``
 reductions and batched 3x3 products) runs at ~150 us per variant-step on XLA:CPU under ``vmap``
-(``mjxleg bench`` profiles it), 40x slower than MuJoCo C.  Here every quantity is a tuple of
-per-variant scalars, the tree walk and the factorisation are unrolled in Python over the static
-structure, and constant zeros of the model (joint offsets, unit axes, identity frames) are
-skipped, so under ``vmap`` XLA sees only elementwise operations on contiguous ``(nbatch,)``
-vectors, which it fuses into a few loops.  The result is the same physics to float rounding
-(tests/test_dynamics.py checks it against MJX and MuJoCo C) and is differentiable with
+(measured here, mujoco-mjx 3.17, jax 0.10.2), 10x slower than MuJoCo C.  Here the tree walk is
+unrolled in Python over the static structure with each body's frame as per-variant scalars,
+per-body and per-dof quantities are small arrays written out component by component (no small
+reductions, gathers or scatters), constant zeros of the model (joint offsets, unit axes,
+identity frames) are skipped, and in the batched forward rollout MuJoCo's tree ``L'DL`` is
+unrolled into scalars too, so under ``vmap`` XLA sees elementwise loops over the batch.  The
+result is the same physics to float rounding (tests/test_dynamics.py checks it against MJX,
+tests/test_mujoco_c.py the whole rollout against MuJoCo C) and is differentiable with
 ``jax.grad``/``jax.jacfwd`` like any JAX code.
 
 Only ``body_mass`` and ``body_inertia`` are traced (the buttock mass of a variant); everything
@@ -632,10 +634,10 @@ def solve_tree(tree: Tree, f, cdof, rhs):
 def solve(M, b):
     """``M^-1 b`` for the symmetric positive definite mass matrix (Cholesky, LAPACK on CPU).
 
-    MuJoCo factorises ``M = L'DL`` over the dof tree; the solution is the same to rounding.  The
-    dense unrolled ``L'DL`` (elementwise row updates) was 0.45 us per variant alone but 15 us inside
-    the rollout, where XLA:CPU laid the batched (nv, nv) array out batch-major and copied it
-    for each of the 2 nv updates; the batched LAPACK call has neither problem."""
+    Used outside the batched forward rollout (single variants, ``jax.grad``): MuJoCo factorises
+    ``M = L'DL`` over the dof tree and the solution is the same to rounding.  A dense ``L'DL`` with
+    array row updates was 15 us per variant-step inside the rollout (XLA:CPU copied the batched
+    (nv, nv) array for each update); :func:`solve_tree` is the fast batched path."""
     return jax.scipy.linalg.cho_solve(jax.scipy.linalg.cho_factor(M, lower=True), b)
 
 
