@@ -1,6 +1,6 @@
 """Command line: ``mjxleg studies``, ``mjxleg run <study> --out DIR``, ``mjxleg constants``,
 ``mjxleg sweep CONFIG.toml --out DIR [--workers N | --scheduler ADDRESS]``, ``mjxleg validate CONFIG.toml``,
-``mjxleg render <study-or-config> --variant N --out DIR``, ``mjxleg setup-render``."""
+``mjxleg render <study-or-config> --variant N --out DIR``, ``mjxleg setup-render``, ``mjxleg bench --out DIR``."""
 
 from __future__ import annotations
 
@@ -44,6 +44,14 @@ def main(argv: list[str] | None = None) -> int:
     rd.add_argument("--size", default="320x480", metavar="WxH", help="frame size in pixels (default 320x480)")
     rd.add_argument("--no-gif", action="store_true", help="write the strip only")
     rd.add_argument("--quick", action="store_true", help="the study's reduced variant plan and duration")
+    bn = sub.add_parser("bench", help="throughput against native MuJoCo C, start-up, memory, gradients, accuracy",
+                        description="Benchmark the default study's impact on this machine and write DIR/bench.json "
+                                    "(see mjxleg/bench.py for every key). The full run takes about half an hour "
+                                    "on 2 cores, most of it the 1e5-variant growth run (--growth-max skips it).")
+    bn.add_argument("--out", required=True, help="output directory")
+    bn.add_argument("--growth-max", type=int, default=100_000, metavar="N",
+                    help="largest cost-growth size to run (default 100000; larger sizes are reported as null)")
+    bn.add_argument("--quick", action="store_true", help="tiny sizes: checks that every part runs (for the tests)")
     sr = sub.add_parser("setup-render", help="check offscreen rendering; apt-get install its libraries if missing",
                         description="Probe an offscreen OpenGL context with the current MUJOCO_GL (egl by default "
                                     "on a headless Linux); on Debian/Ubuntu install the packages it needs when it "
@@ -59,6 +67,11 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.cmd == "render":
         return _render(args)
+
+    if args.cmd == "bench":
+        from . import bench
+        bench.run(args.out, growth_max=args.growth_max, quick=args.quick)
+        return 0
 
     if args.cmd in ("sweep", "validate"):
         return _sweep_or_validate(args)

@@ -1,0 +1,59 @@
+"""Pieces of ``mjxleg bench`` that can run in CI (the benchmark itself is ``mjxleg bench --out DIR``).
+
+References: the native model is built from our model's own numbers (ligament stiffness and rest
+lengths, bending-hinge and knee constants, front-end characteristics), checked entry by entry;
+the native impact must decelerate the limb; the worker layout must return every variant.
+"""
+
+import numpy as np
+import pytest
+
+from mjxleg import bench, rollout
+from mjxleg import constants as C
+
+
+@pytest.fixture(scope="module")
+def native():
+    sc = bench.scenario()
+    models, state = bench.native_models(sc)
+    return sc, models, state
+
+
+def test_native_model_is_our_model_with_springs_and_contacts(native):
+    sc, models, state = native
+    lm = sc.model()
+    m = models[0]
+    assert len(models) == len(bench.MASSES)
+    assert [float(mm.body_mass[lm.buttock_body]) for mm in models] == list(bench.MASSES)
+    assert m.nbody == lm.mj.nbody and m.nv == lm.mj.nv
+    assert m.npair == 3 * 9 + 2                      # front-end parts x bone segments, condyles x plateau
+    assert not m.opt.disableflags & 1                # constraints on
+    rest = np.asarray(lm.ligaments.rest_length)
+    np.testing.assert_allclose(m.tendon_lengthspring[:, 1], rest)     # dead band [0, rest length]
+    np.testing.assert_allclose(m.tendon_lengthspring[:, 0], 0.0)
+    np.testing.assert_allclose(m.tendon_stiffness, np.asarray(lm.ligaments.stiffness) / rest, rtol=1e-12)
+    limb = lm.limbs[0]
+    np.testing.assert_allclose(m.jnt_stiffness[m.dof_jntid[limb.bend_dof]], limb.bend_stiffness)
+    np.testing.assert_allclose(m.jnt_stiffness[m.dof_jntid[limb.knee_dof]], rollout.KNEE_SOFT_TISSUE_K)
+    np.testing.assert_allclose(m.dof_damping[limb.ankle_dof], float(C.ANKLE_DAMPING))
+
+
+def test_native_impact_decelerates_the_limb(native):
+    sc, _, _ = native
+    r = bench.native_run(sc, 8, nthread=1)
+    assert r["n"] == 8 and r["sims_per_s"] > 0
+    assert r["root_vx_start"] < -10.0                      # 40 km/h towards the front-end
+    assert r["root_vx_start"] + 3.0 < r["root_vx_end_mean"] < 0.0   # slowed by the contacts, still moving
+
+
+def test_max_relerr_names_the_worst_metric():
+    a = {"x": [1.0, 2.0], "y": [10.0, 10.0]}
+    b = {"x": [1.0, 2.1], "y": [10.0, 9.0]}
+    err, where = bench._max_relerr(a, b)
+    assert where == "y" and err == pytest.approx(1.0 / 9.0)
+
+
+def test_worker_layout_runs_every_variant():
+    r = bench.forward_workers({"duration": 0.002}, 4, workers=2, chunk=2)
+    assert r["n"] == 4 and r["workers"] == 2 and r["nan"] == 0
+    assert r["sims_per_s"] > 0 and r["peak_rss_mb"] > 0
