@@ -1,6 +1,6 @@
 """The batched rollout: one ``jit`` of ``scan`` over time of the ``vmap``-ed step, over MJX.
 
-Each step (design.md):
+Each step (design.md; default ``engine="tree"``: steps 1 and 3 by ``mjxleg.dynamics``, unrolled):
   1. ``mjx.fwd_position`` + ``mjx.fwd_velocity`` at the current state (as MuJoCo C's
      ``mj_step1``),
   2. the custom force laws in JAX (ligaments, condyle contact, bone bending hinges,
@@ -710,9 +710,9 @@ def run_batch(lm: LegModel, sc: Scenario, m0: mjx.Model, pb: Params, checkpoint:
     def one(c, pp):
         return make_step(lm, sc, variant_model(lm, m0, pp), pp)(c, None)
 
-    # The batch axis is the last one of every carried array (``in_axes=-1``): XLA:CPU then keeps
-    # each per-variant component contiguous over the batch, and the step is elementwise loops
-    # over the variants with no layout transposes (mjxleg.dynamics).
+    # The carry holds the batch on its last axis (``in_axes=-1``).  Measured: no faster than the
+    # leading axis (XLA:CPU picks its own layouts); kept as it is what the tests ran (follow-up:
+    # drop it).
     last = functools.partial(jax.tree_util.tree_map, lambda x: jnp.moveaxis(x, 0, -1))
     first = functools.partial(jax.tree_util.tree_map, lambda x: jnp.moveaxis(x, -1, 0))
     pb_last = last(pb)
