@@ -23,6 +23,7 @@ timestep, buttock mass cycling 0-7 kg over the variants) and written to ``DIR/be
 
 from __future__ import annotations
 
+import copy
 import json
 import os
 import platform
@@ -229,17 +230,11 @@ def native_models(sc):
     models = []
     b = lm.buttock_body
     for mass in MASSES:
-        mc = _copy_model(m)
+        mc = copy.copy(m)
         mc.body_mass[b] = mass
         mc.body_inertia[b] = 0.4 * mass * 0.1**2
         models.append(mc)
     return models, state
-
-
-def _copy_model(m):
-    import copy
-
-    return copy.copy(m)
 
 
 def native_run(sc, n: int, nthread: int | None = None) -> dict:

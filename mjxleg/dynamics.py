@@ -261,18 +261,8 @@ def _dot(a, b):
     return _sum(*(_mul(x, y) for x, y in zip(a, b)))
 
 
-def _cross(a, b):
-    return (_sum(_mul(a[1], b[2]), _mul(-1.0, _mul(a[2], b[1]))),
-            _sum(_mul(a[2], b[0]), _mul(-1.0, _mul(a[0], b[2]))),
-            _sum(_mul(a[0], b[1]), _mul(-1.0, _mul(a[1], b[0]))))
-
-
 def _matvec(R, v):
     return tuple(_dot(row, v) for row in R)
-
-
-def _matmul(A, B):
-    return tuple(tuple(_sum(*(_mul(A[i][k], B[k][j]) for k in range(3))) for j in range(3)) for i in range(3))
 
 
 def _quat_mul(u, v):
