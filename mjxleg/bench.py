@@ -11,11 +11,16 @@ timestep, buttock mass cycling 0-7 kg over the variants) and written to ``DIR/be
   closest native model: the same MJCF, ligaments as tendon springs with a dead band, bone
   bending hinges and the knee's soft tissue as joint springs, and the front-end and condyles as
   MuJoCo contacts (explicit pairs, stiffness from our characteristics), no rupture;
-- ``ratio`` = ours / native at the same size, on the same cores, in the same run;
-- ``compile_s``, ``peak_rss_mb`` (all worker processes together, at ``rss_variants``),
+- ``ratio`` = ours / native at the same size, on the same cores, in the same run: the median of
+  ``PAIRS`` ratios of back-to-back runs (and ``mjxleg_sims_per_s``/``mujoco_c_sims_per_s`` the
+  medians of their sides), as this shared machine's speed drifts;
+- ``compile_s`` (trace and compile of one chunk into empty caches, in the first worker at
+  ``rss_variants``; ``compile_s_in_process`` may be a cache hit), ``peak_rss_mb`` (all worker
+  processes together, at ``rss_variants``, as a first run: empty caches),
   ``grad_per_s_1`` and ``grad_per_s_batch64`` (the calibration loss with respect to buttock
   mass and ligament stiffness scale), ``cold_start_s``/``warm_start_s`` (``mjxleg run
-  quickstart`` with an empty and a filled persistent compilation cache), ``sims_per_s_1e3``
+  quickstart`` with empty and with filled persistent caches: JAX's compiled executables and
+  ``mjxleg.tracecache``'s traced programs), ``sims_per_s_1e3``
   and ``sims_per_s_1e5`` (cost growth; ``None`` when a size above ``growth_max`` was skipped),
   ``float32_vs_float64_max_relerr`` and ``dt_halving_max_relerr`` over the study's peak metrics,
   ``device_kind`` and ``versions``, and a ``profile`` of the step's most expensive XLA operations.
@@ -38,8 +43,11 @@ import numpy as np
 
 SIZES = (1, 64, 256, 1024, 8192)
 GROWTH = (1_000, 100_000)
-CHUNK = 1024                 # variants per compiled call in the worker layout
+CHUNK = 512                  # variants per compiled call in the worker layout: measured here (1 core),
+#                              128: 126, 512: 136-147, 2048: 102 sims/s (larger spills the 2 MB L2)
 RSS_VARIANTS = 8192
+REPEATS = 3                  # timed runs per measurement (median taken): runs here differ by up to ~15 %
+PAIRS = 5                    # interleaved (ours, native) runs at the reference size for ``ratio`` (median)
 GRAD_BATCH = 64
 MASSES = np.arange(0.0, 8.0)  # the default study's buttock masses (kg), cycled over the variants
 # native contact stiffness: the secant stiffness of a characteristic at this penetration, divided by
@@ -77,7 +85,7 @@ def variant_params(sc, n: int, start: int = 0):
 # Forward sweep: in process, and one single-threaded worker per core
 # ----------------------------------------------------------------------------------------------
 def forward_in_process(sc, n: int, repeat: int = 1) -> dict:
-    """Compile and time ``n`` variants in this process (all XLA threads)."""
+    """Compile and time ``n`` variants in this process (all XLA threads); the median of ``repeat`` runs."""
     import jax
 
     from . import rollout
@@ -86,13 +94,14 @@ def forward_in_process(sc, n: int, repeat: int = 1) -> dict:
     t = time.perf_counter()
     exe = rollout.compiled_rollout(sc).lower(pb).compile()
     compile_s = time.perf_counter() - t
-    best = np.inf
+    runs = []
     for _ in range(repeat):
         t = time.perf_counter()
         out = jax.block_until_ready(exe(pb))
-        best = min(best, time.perf_counter() - t)
+        runs.append(time.perf_counter() - t)
     nan = int(np.sum(~np.isfinite(np.asarray(out[0]["bumper_force"]))))
-    return dict(n=n, compile_s=compile_s, run_s=best, sims_per_s=n / best, nan=nan)
+    run_s = float(np.median(runs))
+    return dict(n=n, compile_s=compile_s, run_s=run_s, runs_s=runs, sims_per_s=n / run_s, nan=nan)
 
 
 def _worker_main(spec: dict) -> None:
@@ -101,7 +110,7 @@ def _worker_main(spec: dict) -> None:
         os.sched_setaffinity(0, {spec["core"]})
     import jax
 
-    from . import rollout
+    from . import rollout, tracecache
 
     sc = scenario(**spec.get("scenario", {}))
     n, chunk, start = spec["n"], spec["chunk"], spec["start"]
@@ -112,39 +121,74 @@ def _worker_main(spec: dict) -> None:
     Path(spec["ready"]).touch()
     while not Path(spec["go"]).exists():
         time.sleep(0.01)
-    t = time.perf_counter()
-    nan = 0
-    for pb in chunks:
-        out = jax.block_until_ready(exe(pb))
-        nan += int(np.sum(~np.isfinite(np.asarray(out[0]["bumper_force"]))))
-    run_s = time.perf_counter() - t
-    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    print(json.dumps(dict(n=len(chunks) * chunk, compile_s=compile_s, run_s=run_s, peak_rss_mb=rss, nan=nan)))
+    runs = []
+    for _ in range(spec.get("repeats", 1)):
+        t = time.perf_counter()
+        nan = 0
+        for pb in chunks:
+            out = jax.block_until_ready(exe(pb))
+            nan += int(np.sum(~np.isfinite(np.asarray(out[0]["bumper_force"]))))
+        runs.append(time.perf_counter() - t)
+    print(json.dumps(dict(n=len(chunks) * chunk, compile_s=compile_s, runs_s=runs, peak_rss_mb=peak_rss_mb(),
+                          nan=nan, programs=dict(tracecache.STATS))))
 
 
-def forward_workers(sc_kw: dict, n: int, workers: int | None = None, chunk: int = CHUNK) -> dict:
-    """``n`` variants split over one single-threaded, core-pinned worker process per core."""
+def peak_rss_mb() -> float:
+    """This process's peak resident memory, MB: ``VmHWM`` of ``/proc/self/status`` where there is one.
+
+    Not ``getrusage``'s ``ru_maxrss``: on Linux it survives ``fork`` and ``exec``, so a worker
+    started by a large parent reports the parent's size (the first bench, with 2150 MB for every
+    worker, read the parent's)."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return float(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def forward_workers(sc_kw: dict, n: int, workers: int | None = None, chunk: int = CHUNK,
+                    cache_dir: str | None = None, repeats: int = 1) -> dict:
+    """``n`` variants split over one single-threaded, core-pinned worker process per core.
+
+    The first worker traces and compiles alone; the others start once it is ready and load its
+    program and executable from the persistent caches (``mjxleg.tracecache`` and JAX's).  An XLA
+    compile of the unrolled step peaks at ~2 GB, loading one at ~0.5 GB, so the processes'
+    summed peak stays near one compile however many cores there are.  ``cache_dir`` (for
+    example an empty folder, to measure a first run) replaces ``MJXLEG_CACHE_DIR``.  With
+    ``repeats`` > 1 every worker runs its variants that many times; a repeat's time is the slowest
+    worker's, and ``sims_per_s`` is from the median repeat.
+    """
     workers = workers or (len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count())
     per = int(np.ceil(n / workers))
     chunk = min(chunk, 1 << (per - 1).bit_length())   # power-of-two chunks: the shapes other sizes compiled
     per = int(np.ceil(per / chunk) * chunk)
     env = dict(os.environ, XLA_FLAGS=(os.environ.get("XLA_FLAGS", "") + " --xla_cpu_multi_thread_eigen=false"
                                       " intra_op_parallelism_threads=1").strip())
+    if cache_dir is not None:
+        env["MJXLEG_CACHE_DIR"] = str(cache_dir)
     with tempfile.TemporaryDirectory() as tmp:
         go = Path(tmp) / "go"
         procs, readies = [], []
         cores = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else list(range(workers))
+
+        def wait_ready():
+            while not all(r.exists() for r in readies):
+                if any(p.poll() not in (None, 0) for p in procs):
+                    return
+                time.sleep(0.05)
+
         for w in range(workers):
             ready = Path(tmp) / f"ready{w}"
             readies.append(ready)
             spec = dict(n=per, chunk=chunk, start=w * per, core=cores[w % len(cores)], scenario=sc_kw,
-                        ready=str(ready), go=str(go))
+                        ready=str(ready), go=str(go), repeats=repeats)
             procs.append(subprocess.Popen([sys.executable, "-m", "mjxleg.bench", "--worker", json.dumps(spec)],
                                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True))
-        while not all(r.exists() for r in readies):
-            if any(p.poll() not in (None, 0) for p in procs):
-                break
-            time.sleep(0.05)
+            if w == 0:
+                wait_ready()   # the first worker fills the caches the others load from
+        wait_ready()
         go.touch()
         outs = []
         for p in procs:
@@ -153,10 +197,13 @@ def forward_workers(sc_kw: dict, n: int, workers: int | None = None, chunk: int 
                 raise RuntimeError(f"bench worker failed:\n{se[-3000:]}")
             outs.append(json.loads(so.strip().splitlines()[-1]))
     total = sum(o["n"] for o in outs)
-    run_s = max(o["run_s"] for o in outs)
-    return dict(n=total, workers=workers, chunk=chunk, compile_s=max(o["compile_s"] for o in outs), run_s=run_s,
+    runs = [max(r) for r in zip(*(o["runs_s"] for o in outs))]
+    run_s = float(np.median(runs))
+    return dict(n=total, workers=workers, chunk=chunk, compile_s=outs[0]["compile_s"],
+                load_s=max((o["compile_s"] for o in outs[1:]), default=None), run_s=run_s, runs_s=runs,
                 sims_per_s=total / run_s, peak_rss_mb=sum(o["peak_rss_mb"] for o in outs),
-                nan=sum(o["nan"] for o in outs))
+                peak_rss_mb_per_worker=[o["peak_rss_mb"] for o in outs], nan=sum(o["nan"] for o in outs),
+                programs=[o["programs"] for o in outs])
 
 
 # ----------------------------------------------------------------------------------------------
@@ -237,25 +284,29 @@ def native_models(sc):
     return models, state
 
 
-def native_run(sc, n: int, nthread: int | None = None) -> dict:
-    """``n`` variants with ``mujoco.rollout`` on ``nthread`` threads (default: all cores)."""
+def native_run(sc, n: int, nthread: int | None = None, repeats: int = 1, built=None) -> dict:
+    """``n`` variants with ``mujoco.rollout`` on ``nthread`` threads (default: all cores); ``sims_per_s``
+    from the median of ``repeats`` runs, as for ours; ``built``: ``native_models(sc)``, made once."""
     import mujoco
     from mujoco import rollout as mjr
 
-    models, state = native_models(sc)
+    models, state = built or native_models(sc)
     nthread = nthread or (len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count())
     model_list = [models[i % len(models)] for i in range(n)]
     init = np.tile(state, (n, 1))
     datas = [mujoco.MjData(models[0]) for _ in range(nthread)]
     with mjr.Rollout(nthread=nthread) as r:
         r.rollout(model_list[:min(n, 8)], datas, init[:min(n, 8)], nstep=10)  # warm the thread pool
-        t = time.perf_counter()
-        st, _ = r.rollout(model_list, datas, init, nstep=sc.nstep)
-        run_s = time.perf_counter() - t
+        runs = []
+        for _ in range(repeats):
+            t = time.perf_counter()
+            st, _ = r.rollout(model_list, datas, init, nstep=sc.nstep)
+            runs.append(time.perf_counter() - t)
+    run_s = float(np.median(runs))
     # the impact happened: the limb's speed along x at the end, against -speed at the start
     nq = models[0].nq
     vx_end = st[:, -1, 1 + nq]
-    return dict(n=n, nthread=nthread, run_s=run_s, sims_per_s=n / run_s, nstep=sc.nstep,
+    return dict(n=n, nthread=nthread, run_s=run_s, runs_s=runs, sims_per_s=n / run_s, nstep=sc.nstep,
                 root_vx_start=float(state[1 + nq]), root_vx_end_mean=float(np.mean(vx_end)),
                 ncon_model_pairs=int(models[0].npair))
 
@@ -303,7 +354,7 @@ def gradients(sc, batch: int = GRAD_BATCH) -> dict:
 
 
 def startup(out_dir: Path) -> dict:
-    """Cold and warm wall time of ``mjxleg run quickstart`` (empty, then filled compilation cache)."""
+    """Cold and warm wall time of ``mjxleg run quickstart`` (empty, then filled caches in one temporary folder)."""
     res = {}
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, MJXLEG_CACHE_DIR=cache)
@@ -405,8 +456,9 @@ def run(out_dir: str | Path, *, sizes=SIZES, growth=GROWTH, growth_max: int = ma
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    reps = REPEATS
     if quick:
-        sizes, growth, growth_max, rss_variants = (1, 8), (16,), 16, 16
+        sizes, growth, growth_max, rss_variants, reps = (1, 8), (16,), 16, 16, 1
     sc = scenario()
     res: dict = dict(study="quickstart", duration_s=sc.duration, timestep_s=sc.timestep, nstep=sc.nstep,
                      device_kind=jax.devices()[0].device_kind, platform=jax.devices()[0].platform,
@@ -416,25 +468,46 @@ def run(out_dir: str | Path, *, sizes=SIZES, growth=GROWTH, growth_max: int = ma
     fwd = {}
     for n in sizes:
         _log(f"forward sweep, {n} variants")
-        fwd[str(n)] = dict(in_process=forward_in_process(sc, n)) if n <= 1024 else {}
-        if n >= 256 or quick:
-            fwd[str(n)]["workers"] = forward_workers({}, n)
+        fwd[str(n)] = dict(in_process=forward_in_process(sc, n, repeat=reps)) if n <= 1024 else {}
+        if n == rss_variants:
+            # peak memory of a first run: empty caches, so the first worker traces and compiles
+            with tempfile.TemporaryDirectory() as cache:
+                fwd[str(n)]["workers"] = forward_workers({}, n, cache_dir=cache, repeats=reps)
+        elif n >= 256 or quick:
+            fwd[str(n)]["workers"] = forward_workers({}, n, repeats=reps)
     res["forward"] = fwd
     big = [n for n in sizes if n >= 1024] or [max(sizes)]
     n_ref = big[0]
     layouts = fwd[str(n_ref)]
     best_layout = max(layouts, key=lambda k: layouts[k]["sims_per_s"])
-    res["mjxleg_sims_per_s"] = layouts[best_layout]["sims_per_s"]
     res["mjxleg_sims_per_s_variants"] = n_ref
     res["mjxleg_layout"] = best_layout
-    res["compile_s"] = layouts["in_process"]["compile_s"]
-    _log(f"native MuJoCo C, {n_ref} variants")
-    nat = native_run(sc, n_ref)
+    # compile time of a first run: the worker that traced and compiled into empty caches (at
+    # rss_variants); the in-process compiles above may have hit the persistent caches
+    cold = fwd.get(str(rss_variants), {}).get("workers")
+    res["compile_s"] = cold["compile_s"] if cold else layouts["in_process"]["compile_s"]
+    res["compile_s_in_process"] = layouts["in_process"]["compile_s"]
+    # ours and native, one after the other, PAIRS times: this shared machine's speed drifts by up to
+    # ~40 % within minutes, so each ratio compares runs seconds apart; the keys take the medians
+    npairs = PAIRS if not quick else 1
+    _log(f"ours and native MuJoCo C, {n_ref} variants, {npairs} interleaved pairs")
+    built = native_models(sc)
+    pairs = []
+    for _ in range(npairs):
+        ours = (forward_workers({}, n_ref) if best_layout == "workers" else forward_in_process(sc, n_ref))
+        nat = native_run(sc, n_ref, built=built)
+        pairs.append(dict(mjxleg_sims_per_s=ours["sims_per_s"], mujoco_c_sims_per_s=nat["sims_per_s"],
+                          ratio=ours["sims_per_s"] / nat["sims_per_s"]))
+    res["pairs"] = pairs
     res["native"] = nat
-    res["mujoco_c_sims_per_s"] = nat["sims_per_s"]
-    res["ratio"] = res["mjxleg_sims_per_s"] / res["mujoco_c_sims_per_s"]
+    for key in ("mjxleg_sims_per_s", "mujoco_c_sims_per_s", "ratio"):
+        res[key] = float(np.median([pr[key] for pr in pairs]))
     _log(f"peak memory, {rss_variants} variants")
-    rss = fwd.get(str(rss_variants), {}).get("workers") or forward_workers({}, rss_variants)
+    if str(rss_variants) in fwd:
+        rss = fwd[str(rss_variants)]["workers"]
+    else:
+        with tempfile.TemporaryDirectory() as cache:
+            rss = forward_workers({}, rss_variants, cache_dir=cache)
     res["peak_rss_mb"] = rss["peak_rss_mb"]
     res["peak_rss_variants"] = rss["n"]
     _log("cost growth")
@@ -443,7 +516,7 @@ def run(out_dir: str | Path, *, sizes=SIZES, growth=GROWTH, growth_max: int = ma
         if n > growth_max:
             grow[str(n)] = None
             continue
-        grow[str(n)] = forward_workers({}, n)
+        grow[str(n)] = forward_workers({}, n, repeats=reps if n * reps <= 10_000 else 1)
     res["growth"] = grow
     res["sims_per_s_1e3"] = (grow.get("1000") or {}).get("sims_per_s")
     res["sims_per_s_1e5"] = (grow.get("100000") or {}).get("sims_per_s")
@@ -514,6 +587,9 @@ def print_table(res: dict) -> None:
         print(f"  {name:44s} {'-' if v is None else format(v, '.4g')}")
     for n, r in res.get("forward", {}).items():
         print(f"  {n:>6s} variants: " + ", ".join(f"{k} {v['sims_per_s']:.1f} sims/s" for k, v in r.items()))
+    if res.get("pairs"):
+        print("  interleaved pairs (ours / native sims/s): "
+              + ", ".join(f"{p['mjxleg_sims_per_s']:.0f}/{p['mujoco_c_sims_per_s']:.0f}" for p in res["pairs"]))
 
 
 if __name__ == "__main__":

@@ -126,3 +126,14 @@ def _trace_count() -> int:
 def worker_trace_counts(client) -> dict:
     """How many times each worker has traced a rollout (worker address -> count)."""
     return client.run(_trace_count)
+
+
+def _program_counts() -> dict:
+    from mjxleg import tracecache
+
+    return dict(tracecache.STATS)
+
+
+def worker_program_counts(client) -> dict:
+    """Programs each worker traced or loaded from the trace cache (address -> ``tracecache.STATS``)."""
+    return client.run(_program_counts)

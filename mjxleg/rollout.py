@@ -25,7 +25,7 @@ import numpy as np
 from mujoco import mjx
 
 from . import constants as C
-from . import dynamics
+from . import dynamics, tracecache
 from . import forces as F
 from . import fracture as fracture_lib
 from . import metrics as M
@@ -736,7 +736,10 @@ def run_batch(lm: LegModel, sc: Scenario, m0: mjx.Model, pb: Params, checkpoint:
 
 @functools.lru_cache(maxsize=32)
 def compiled_rollout(sc: Scenario):
-    """``jit`` of the batched rollout for a scenario; cached, so chunks of one scenario never recompile."""
+    """``jit`` of the batched rollout for a scenario; cached, so chunks of one scenario never recompile.
+
+    The result is a :class:`mjxleg.tracecache.CachedJit`: called, or ``.lower(p).compile()``-d, as
+    a ``jax.jit``; a second process loads the traced program instead of tracing it again."""
     lm = sc.model()
     m0 = mjx.put_model(lm.mj, impl="jax")
 
@@ -749,4 +752,5 @@ def compiled_rollout(sc: Scenario):
             return jax.tree_util.tree_map(lambda x: x[None], run_one(lm, sc, m0, one))
         return run_batch(lm, sc, m0, p)
 
-    return jax.jit(batched)
+    # the traced program persists across processes (warm start without tracing: mjxleg.tracecache)
+    return tracecache.CachedJit(batched, key=f"{sc!r}\n{lm.xml}", name="rollout")

@@ -54,6 +54,27 @@ def test_max_relerr_names_the_worst_metric():
 
 
 def test_worker_layout_runs_every_variant():
+    """The first worker traces (or loads) the program alone; the second loads it, tracing nothing."""
     r = bench.forward_workers({"duration": 0.002}, 4, workers=2, chunk=2)
     assert r["n"] == 4 and r["workers"] == 2 and r["nan"] == 0
     assert r["sims_per_s"] > 0 and r["peak_rss_mb"] > 0
+    first, second = r["programs"]
+    assert first["traced"] + first["loaded"] == 1
+    assert second == {"traced": 0, "loaded": 1}
+
+
+@pytest.mark.skipif(not __import__("os").path.exists("/proc/self/status"), reason="needs Linux /proc")
+def test_worker_peak_memory_is_its_own_not_its_parents():
+    """A child of a parent holding 1.2 GB: ``ru_maxrss`` inherits the parent's size across fork/exec,
+    ``bench.peak_rss_mb`` (VmHWM) must not.  Reference: the child imports mjxleg only (< 800 MB)."""
+    import subprocess
+    import sys
+
+    big = np.ones(150_000_000)            # 1.2 GB, touched
+    code = ("import resource; from mjxleg.bench import peak_rss_mb; "
+            "print(peak_rss_mb(), resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    del big
+    assert out.returncode == 0, out.stderr[-2000:]
+    own, inherited = map(float, out.stdout.split())
+    assert own < 800.0, (own, inherited)   # ru_maxrss here reads ~1200 MB: the parent's, as the first bench did

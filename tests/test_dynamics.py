@@ -140,4 +140,4 @@ def test_batch_of_one_and_unbatched_paths_agree():
     two = mjxleg.sweep(sc, {"butt_mass": np.array([3.0, 3.0])}, chunk_size=2, progress=False)
     for col in ("bumper_force_kN", "tibia_up_moment_Nm"):
         assert abs(one[col].iloc[0] - two[col].iloc[0]) <= 1e-4 * abs(two[col].iloc[0]) + 1e-6
-    assert rollout.TRACE_COUNT["rollout"] >= 2
+    assert len(rollout.compiled_rollout(sc)._jitted) == 2   # two programs: the batch of one and of two
