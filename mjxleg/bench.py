@@ -558,8 +558,9 @@ def plot(res: dict, path: Path) -> None:
                      "workers": "mjxleg, one 1-thread worker per core"}[layout]
             ax.plot(*zip(*pts), style, label=label)
     nat = res.get("native")
-    if nat:
-        ax.plot([nat["n"]], [nat["sims_per_s"]], "k*", ms=12, label=f"native MuJoCo C, {nat['nthread']} threads")
+    if nat:   # the median over the interleaved pairs, as in ``mujoco_c_sims_per_s``
+        ax.plot([nat["n"]], [res.get("mujoco_c_sims_per_s", nat["sims_per_s"])], "k*", ms=12,
+                label=f"native MuJoCo C, {nat['nthread']} threads")
     ax.set_xscale("log")
     ax.set_xlabel("variants")
     ax.set_ylabel("simulations per second (50 ms impacts)")
