@@ -154,8 +154,8 @@ def forward_workers(sc_kw: dict, n: int, workers: int | None = None, chunk: int 
 
     The first worker traces and compiles alone; the others start once it is ready and load its
     program and executable from the persistent caches (``mjxleg.tracecache`` and JAX's).  An XLA
-    compile of the unrolled step peaks at ~2 GB, loading one at ~0.5 GB, so the processes'
-    summed peak stays near one compile however many cores there are.  ``cache_dir`` (for
+    compile of the unrolled step peaks at ~2.1 GB, loading one at ~1.0 GB, so the processes'
+    summed peak grows by a loading worker, not a compile, per extra core.  ``cache_dir`` (for
     example an empty folder, to measure a first run) replaces ``MJXLEG_CACHE_DIR``.  With
     ``repeats`` > 1 every worker runs its variants that many times; a repeat's time is the slowest
     worker's, and ``sims_per_s`` is from the median repeat.
@@ -204,6 +204,12 @@ def forward_workers(sc_kw: dict, n: int, workers: int | None = None, chunk: int 
                 sims_per_s=total / run_s, peak_rss_mb=sum(o["peak_rss_mb"] for o in outs),
                 peak_rss_mb_per_worker=[o["peak_rss_mb"] for o in outs], nan=sum(o["nan"] for o in outs),
                 programs=[o["programs"] for o in outs])
+
+
+def _first_run_workers(n: int, repeats: int) -> dict:
+    """``forward_workers`` into empty caches, as a first run: its peak memory and compile time."""
+    with tempfile.TemporaryDirectory() as cache:
+        return forward_workers({}, n, cache_dir=cache, repeats=repeats)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -470,9 +476,7 @@ def run(out_dir: str | Path, *, sizes=SIZES, growth=GROWTH, growth_max: int = ma
         _log(f"forward sweep, {n} variants")
         fwd[str(n)] = dict(in_process=forward_in_process(sc, n, repeat=reps)) if n <= 1024 else {}
         if n == rss_variants:
-            # peak memory of a first run: empty caches, so the first worker traces and compiles
-            with tempfile.TemporaryDirectory() as cache:
-                fwd[str(n)]["workers"] = forward_workers({}, n, cache_dir=cache, repeats=reps)
+            fwd[str(n)]["workers"] = _first_run_workers(n, reps)
         elif n >= 256 or quick:
             fwd[str(n)]["workers"] = forward_workers({}, n, repeats=reps)
     res["forward"] = fwd
@@ -482,10 +486,13 @@ def run(out_dir: str | Path, *, sizes=SIZES, growth=GROWTH, growth_max: int = ma
     best_layout = max(layouts, key=lambda k: layouts[k]["sims_per_s"])
     res["mjxleg_sims_per_s_variants"] = n_ref
     res["mjxleg_layout"] = best_layout
-    # compile time of a first run: the worker that traced and compiled into empty caches (at
-    # rss_variants); the in-process compiles above may have hit the persistent caches
-    cold = fwd.get(str(rss_variants), {}).get("workers")
-    res["compile_s"] = cold["compile_s"] if cold else layouts["in_process"]["compile_s"]
+    _log(f"peak memory and compile time of a first run, {rss_variants} variants")
+    rss = fwd[str(rss_variants)]["workers"] if str(rss_variants) in fwd else _first_run_workers(rss_variants, 1)
+    res["peak_rss_mb"] = rss["peak_rss_mb"]
+    res["peak_rss_variants"] = rss["n"]
+    # the worker that traced and compiled into empty caches; the in-process compiles above may
+    # have hit the persistent caches
+    res["compile_s"] = rss["compile_s"]
     res["compile_s_in_process"] = layouts["in_process"]["compile_s"]
     # ours and native, one after the other, PAIRS times: this shared machine's speed drifts by up to
     # ~40 % within minutes, so each ratio compares runs seconds apart; the keys take the medians
@@ -502,14 +509,6 @@ def run(out_dir: str | Path, *, sizes=SIZES, growth=GROWTH, growth_max: int = ma
     res["native"] = nat
     for key in ("mjxleg_sims_per_s", "mujoco_c_sims_per_s", "ratio"):
         res[key] = float(np.median([pr[key] for pr in pairs]))
-    _log(f"peak memory, {rss_variants} variants")
-    if str(rss_variants) in fwd:
-        rss = fwd[str(rss_variants)]["workers"]
-    else:
-        with tempfile.TemporaryDirectory() as cache:
-            rss = forward_workers({}, rss_variants, cache_dir=cache)
-    res["peak_rss_mb"] = rss["peak_rss_mb"]
-    res["peak_rss_variants"] = rss["n"]
     _log("cost growth")
     grow = {}
     for n in growth:

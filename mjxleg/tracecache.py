@@ -81,12 +81,12 @@ class CachedJit:
         self._fn, self._key, self._name = fn, key, name
         self._jitted: dict = {}
 
-    def _entry(self, treedef, leaves) -> Path | None:
+    def _entry(self, treedef, sig: str) -> Path | None:
         d = directory()
         if d is None:
             return None
         h = hashlib.sha256()
-        for part in (code_digest(), self._key, str(treedef), _signature(leaves), jax.default_backend(),
+        for part in (code_digest(), self._key, str(treedef), sig, jax.default_backend(),
                      *(str(getattr(jax.config, f)) for f in TRACE_FLAGS)):
             h.update(part.encode())
             h.update(b"\0")
@@ -94,17 +94,17 @@ class CachedJit:
 
     def _get(self, args):
         leaves, treedef = jax.tree_util.tree_flatten(args)
-        sig = (treedef, _signature(leaves))
-        f = self._jitted.get(sig)
+        sig = _signature(leaves)
+        f = self._jitted.get((treedef, sig))
         if f is not None:
             return f
-        path = self._entry(treedef, leaves)
+        path = self._entry(treedef, sig)
         if path is None:
             f = jax.jit(self._fn)
         else:
             call = self._load_or_export(path, treedef, leaves).call
             f = jax.jit(lambda *a: call(*jax.tree_util.tree_leaves(a)))
-        self._jitted[sig] = f
+        self._jitted[(treedef, sig)] = f
         return f
 
     def _load_or_export(self, path: Path, treedef, leaves):
