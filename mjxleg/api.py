@@ -49,7 +49,7 @@ class SimResult:
 
 
 def _params_from(scenario: Scenario, params: P.Params | Mapping[str, Any] | None, overrides) -> P.Params:
-    p = P.from_spec(scenario.frontend, params, "params")
+    p = P.from_spec(scenario.frontend, params, "params", scenario.param_set)
     if overrides:
         p = p.replace(**overrides)
     return P.validate(p, scenario.hip_height)
@@ -128,7 +128,7 @@ def grid_to_params(scenario: Scenario, grid, base: P.Params | None = None) -> tu
     """A batched Params from a DataFrame or dict of equal-length arrays (SI parameter names)."""
     cols = _grid_columns(grid)
     n = len(next(iter(cols.values())))
-    base = base if base is not None else P.default_params(scenario.frontend)
+    base = base if base is not None else P.default_params(scenario.frontend, scenario.param_set)
     batch = P.broadcast(base, n)
     batch = batch.replace(**cols)
     P.validate(batch, scenario.hip_height)
@@ -455,7 +455,7 @@ def sweep(scenario: Scenario | None, grid, *, chunk_size: int = DEFAULT_CHUNK, b
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
         raise ParamError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
     cols = _grid_columns(grid)
-    base = base if base is not None else P.default_params(scenario.frontend)
+    base = base if base is not None else P.default_params(scenario.frontend, scenario.param_set)
     cols = _float_columns(cols)
     if not _unvalidated:
         _check_plan(scenario, cols, base)

@@ -76,7 +76,7 @@ def variant_params(sc, n: int, start: int = 0):
 
     from . import params as P
 
-    base = P.default_params(sc.frontend)
+    base = P.default_params(sc.frontend, sc.param_set)
     pb = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(jnp.asarray(x), (n,) + jnp.shape(x)), base)
     return pb.replace(butt_mass=jnp.asarray(MASSES[(start + np.arange(n)) % len(MASSES)], pb.butt_mass.dtype))
 
@@ -231,7 +231,7 @@ def native_models(sc):
     from . import rollout
 
     lm = sc.model()
-    base = P.default_params(sc.frontend)
+    base = P.default_params(sc.frontend, sc.param_set)
     spec = mujoco.MjSpec.from_string(lm.xml)
     spec.option.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
     limb = lm.limbs[0]

@@ -308,7 +308,8 @@ def base_params(**overrides) -> P.Params:
     seed 000's 20 % strain.  The bumper fields are those of rigid-high.
     """
     rh = CONFIGURATIONS["rigid-high"]
-    p = P.default_params(FRONTEND).replace(
+    # the Bunketorp car is a front-end of its own: only the human entries of the parameter set apply
+    p = P.default_params(FRONTEND, scopes=("human",)).replace(
         butt_mass=float(C.BUNKETORP_BODY_MASS), speed=float(C.BUNKETORP_SPEED),
         vehicle_mass=float(C.BUNKETORP_CAR_MASS),
         bumper_height=rh.bumper_height, bumper_curve=bumper_leg_curve(rh.bumper_type), bumper_stiffness_scale=1.0,

@@ -128,7 +128,7 @@ def metric_keys(scenario: Scenario) -> tuple:
     """The SI metric names ``rollout.finalize`` returns for ``scenario`` (from an abstract trace)."""
     lm = scenario.model()
     m0 = mjx.put_model(lm.mj, impl="jax")
-    p = P.default_params(scenario.frontend)
+    p = P.default_params(scenario.frontend, scenario.param_set)
     shapes = jax.eval_shape(lambda pp: rollout.run_one(lm, scenario, m0, pp)[0], p)
     return tuple(shapes)
 
@@ -259,8 +259,8 @@ def _resolve_bounds(scenario: Scenario, free: tuple, bounds: Mapping | None) -> 
 
 def _resolve_params0(scenario: Scenario, params0, ncase: int | None = None) -> P.Params:
     """One unbatched Params (``ncase`` None), or a Params batched over ``ncase`` cases (leading axis)."""
-    p = jax.tree_util.tree_map(jnp.asarray, P.from_spec(scenario.frontend, params0, "params0"))
-    ref = P.default_params(scenario.frontend)
+    p = jax.tree_util.tree_map(jnp.asarray, P.from_spec(scenario.frontend, params0, "params0", scenario.param_set))
+    ref = P.default_params(scenario.frontend, scenario.param_set)
     for name in P.FIELDS:
         shape, nd = jnp.shape(getattr(p, name)), jnp.ndim(getattr(ref, name))
         if ncase is None and len(shape) != nd:

@@ -144,7 +144,7 @@ class StudyConfig:
 
     def base_params(self) -> P.Params:
         """The Params every variant starts from: the scenario's defaults with ``[base]`` applied."""
-        p = P.default_params(self.scenario.frontend)
+        p = P.default_params(self.scenario.frontend, self.scenario.param_set)
         return p.replace(**self.base) if self.base else p
 
     def record_dict(self) -> dict:

@@ -52,7 +52,8 @@ def _anthro(anthropometry: str):
 
 def base_params(**overrides) -> P.Params:
     """Params of the rig common to both set-ups: the 6.25 kg impactor and its contact curve."""
-    p = P.default_params().replace(vehicle_mass=float(C.KAJZER_IMPACTOR_MASS),
+    # the impactor is a front-end of its own: only the human entries of the parameter set apply
+    p = P.default_params(scopes=("human",)).replace(vehicle_mass=float(C.KAJZER_IMPACTOR_MASS),
                                    bumper_curve=np.array(C.KAJZER_IMPACTOR_CURVE, dtype=float))
     return p.replace(**overrides) if overrides else p
 

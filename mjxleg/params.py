@@ -16,6 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import constants as C
+from . import paramsets
 from .errors import ParamError
 
 
@@ -124,13 +125,25 @@ RANGES: Mapping[str, tuple] = {
 }
 
 
-def default_params(frontend: str = "shape1") -> Params:
-    """The reference parameters, every value from ``mjxleg.constants``."""
+def default_params(frontend: str = "shape1", param_set: str = paramsets.DEFAULT, *,
+                   scopes: tuple = paramsets.SCOPES) -> Params:
+    """The reference parameters: every value from ``mjxleg.constants``, then the overrides of the
+    named parameter set (``mjxleg.paramsets``; ``"assumed"`` applies none).
+
+    Args:
+      frontend: front-end preset (``constants.FRONTENDS``): heights, set-backs and curves.
+      param_set: name of the parameter set (default ``paramsets.DEFAULT``, the seed-004 full-body fit).
+      scopes: which of the set's entries apply: ``("human",)`` for a rig with a front-end of its own
+        (Kajzer impactor, Bunketorp car), both scopes (default) for seed 004's front-ends.
+
+    Raises:
+      ParamError: an unknown front-end, parameter set or scope.
+    """
     if frontend not in C.FRONTENDS:
         raise ParamError(f"frontend must be one of {sorted(C.FRONTENDS)}, got {frontend!r}")
     fe = C.FRONTENDS[frontend]
     f = jnp.asarray
-    return Params(
+    p = Params(
         butt_mass=f(0.0), speed=f(float(C.IMPACT_SPEED)), vehicle_mass=f(float(C.VEHICLE_MASS)),
         bumper_height=f(fe.bumper_height), ble_height=f(fe.ble_height), lbs_height=f(fe.lbs_height),
         ble_setback=f(fe.ble_setback), lbs_setback=f(fe.lbs_setback),
@@ -154,17 +167,20 @@ def default_params(frontend: str = "shape1") -> Params:
         fracture_width=f(float(C.FRACTURE_TIME_WIDTH)),
         femur_fracture_moment=f(float(C.FEMUR_FAILURE_MOMENT)), tibia_fracture_moment=f(float(C.TIBIA_FAILURE_MOMENT)),
     )
+    over = paramsets.load(param_set).overrides(scopes)
+    return p.replace(**over) if over else p
 
 
-def from_spec(frontend: str, spec, name: str = "params") -> Params:
+def from_spec(frontend: str, spec, name: str = "params", param_set: str = paramsets.DEFAULT) -> Params:
     """A ``Params`` from ``spec``: a ``Params`` as is, a mapping of overrides of the frontend's
-    defaults, or None for the defaults.  Not validated (callers validate at their own point)."""
+    defaults (those of ``param_set``), or None for the defaults.  Not validated (callers validate at
+    their own point)."""
     if spec is None:
-        return default_params(frontend)
+        return default_params(frontend, param_set)
     if isinstance(spec, Params):
         return spec
     if isinstance(spec, Mapping):
-        return default_params(frontend).replace(**dict(spec))
+        return default_params(frontend, param_set).replace(**dict(spec))
     raise ParamError(f"{name} must be a Params, a mapping of overrides or None, got {type(spec).__name__}")
 
 

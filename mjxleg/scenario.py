@@ -11,6 +11,7 @@ import math
 from . import constants as C
 from . import fracture as fracture_lib
 from . import model as model_lib
+from . import paramsets
 from .errors import ParamError
 
 SETUPS = ("isolated", "standing", "full_body", "kajzer")
@@ -70,6 +71,9 @@ class Scenario:
       engine: ``"tree"`` (the default: ``mjxleg.dynamics``, MuJoCo's smooth dynamics unrolled over
         the static kinematic tree, ~30x faster on CPU) or ``"mjx"`` (MJX's own ``fwd_position`` ...
         ``euler``).  Both give the same physics to float rounding (tests/test_dynamics.py).
+      param_set: the named parameter set whose values the default ``Params`` of this scenario take
+        (``mjxleg.paramsets``): ``"seed004_fullbody"`` (default, fitted to seed 004's full-body
+        columns) or ``"assumed"`` (every value from ``constants``, no fit).
     """
 
     anthropometry: str = "us50m"
@@ -84,6 +88,7 @@ class Scenario:
     impact_side: str = "lateral"
     fracture: str = "none"
     engine: str = "tree"
+    param_set: str = paramsets.DEFAULT
 
     def __post_init__(self):
         if self.anthropometry not in C.ANTHROPOMETRIES:
@@ -100,6 +105,8 @@ class Scenario:
             raise ParamError(f"fracture must be one of {fracture_lib.CRITERIA}, got {self.fracture!r}")
         if self.engine not in ENGINES:
             raise ParamError(f"engine must be one of {ENGINES}, got {self.engine!r}")
+        if self.param_set not in paramsets.names():
+            raise ParamError(f"param_set must be one of {paramsets.names()}, got {self.param_set!r}")
         if self.ligament_set not in ("wittek2000", "lenhart2015"):
             raise ParamError(f"ligament_set must be 'wittek2000' or 'lenhart2015', got {self.ligament_set!r}")
         if not (isinstance(self.timestep, (int, float)) and 1e-6 <= self.timestep <= 1e-3):

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Callable
 
 from ..errors import ParamError
-from . import bumper_height, bunketorp1983, buttock_mass, kajzer, knee_criteria, quickstart
+from . import bumper_height, bunketorp1983, buttock_mass, kajzer, knee_criteria, quickstart, seed004_fit
 
 STUDIES: dict[str, tuple[Callable, str]] = {
     "quickstart": (quickstart.run, quickstart.DESCRIPTION),
@@ -22,9 +22,10 @@ STUDIES: dict[str, tuple[Callable, str]] = {
     "bunketorp1983": (bunketorp1983.run, bunketorp1983.DESCRIPTION),
     "knee_criteria": (knee_criteria.run, knee_criteria.DESCRIPTION),
     "bumper_height": (bumper_height.run, bumper_height.DESCRIPTION),
+    "seed004_fit": (seed004_fit.run, seed004_fit.DESCRIPTION),
 }
 MODULES = {"quickstart": quickstart, "buttock_mass": buttock_mass, "kajzer": kajzer, "bunketorp1983": bunketorp1983,
-           "knee_criteria": knee_criteria, "bumper_height": bumper_height}
+           "knee_criteria": knee_criteria, "bumper_height": bumper_height, "seed004_fit": seed004_fit}
 
 
 def run(name: str, out_dir: str | Path, **kw):

@@ -86,6 +86,7 @@ def _human_cases(models, quick: bool) -> list[tuple[Scenario, list[dict]]]:
     dur = QUICK_DURATION if quick else DURATION
     kh = C.ANTHROPOMETRIES[ANTHROPOMETRY].knee_height
     rigid = float(C.BUMPER_STUDY_RIGID_BONE_SCALE)
+    bone = float(P.default_params(FRONTEND).bone_stiffness_scale)   # the parameter set's (calibrated) EI scale
     out = []
     for setup in ("isolated", "full_body"):
         names = [m for m in models if (m == "full_body") == (setup == "full_body")]
@@ -101,7 +102,7 @@ def _human_cases(models, quick: bool) -> list[tuple[Scenario, list[dict]]]:
             for m in names:
                 for v in variants:
                     for off in _offsets(quick):
-                        ov = {"bone_stiffness_scale": rigid if v == "rigid_bones" else 1.0}
+                        ov = {"bone_stiffness_scale": rigid * bone if v == "rigid_bones" else bone}
                         if m in ISOLATED_MASS:
                             ov["butt_mass"] = ISOLATED_MASS[m]
                         rows.append(dict(model=m, variant=v, bumper_offset_mm=off, knee_height_mm=1e3 * kh,

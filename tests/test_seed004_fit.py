@@ -1,0 +1,106 @@
+"""The seed-004 full-body fit (``mjxleg.studies.seed004_fit``) and its fitter (``mjxleg.lsq``).
+
+References:
+* seed 004 Tables A1/A2 (``assets/seed004_tables_A1_A2.csv``): the fit must read only their ``full``
+  rows.  Changing every isolated value of a copy must leave the fitted values bit-identical (tolerance
+  0); changing a fitted full-body value must move them (the test's negative control, so it can fail).
+* a known optimum: the fitter recovers the force scale that produced a synthetic reference, from a
+  start 2.5x away, to 1 % (forward differences of step 1e-2 limit it to about that).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mjxleg import params as P
+from mjxleg import paramsets, published, rollout
+from mjxleg.errors import ParamError
+from mjxleg.lsq import calibrate_batched
+from mjxleg.studies import seed004_fit
+
+
+@pytest.fixture(scope="module")
+def quick_fits():
+    tab = published.seed004_tables()
+    iso = tab["model"] == "isolated"
+    changed_iso = tab.copy()
+    metrics = list(published.SEED004_METRICS)
+    changed_iso.loc[iso, metrics] = changed_iso.loc[iso, metrics] * 1.7 + 5.0
+    changed_full = tab.copy()
+    changed_full.loc[(tab["model"] == "full") & (tab["shape"] == "shape1"), "femur_mid_moment_Nm"] *= 1.5
+    return {name: seed004_fit.fit(t, quick=True, verbose=False)
+            for name, t in (("orig", tab), ("iso", changed_iso), ("full", changed_full))}
+
+
+def test_reference_rows_are_the_full_rows_only():
+    tab = published.seed004_tables()
+    rows = seed004_fit.reference_rows(tab)
+    assert len(rows) == 2
+    for s, row in zip(seed004_fit.FIT_SHAPES, rows):
+        want = tab[(tab["model"] == "full") & (tab["shape"] == s)].iloc[0]
+        assert list(row.index) == list(seed004_fit.FIT_METRICS)
+        np.testing.assert_array_equal(row.to_numpy(), want[list(seed004_fit.FIT_METRICS)].to_numpy(dtype=float))
+
+
+def test_fit_ignores_the_isolated_columns(quick_fits):
+    a, b = quick_fits["orig"], quick_fits["iso"]
+    assert a.values == b.values
+    np.testing.assert_array_equal(a.final_values, b.final_values)
+
+
+def test_fit_follows_the_full_body_columns(quick_fits):
+    """Negative control: the same change to a fitted full-body value moves the result."""
+    a, c = quick_fits["orig"], quick_fits["full"]
+    assert any(abs(a.values[k] - c.values[k]) > 1e-4 * abs(a.values[k]) for k in a.values)
+
+
+def test_fit_records_its_cost(quick_fits):
+    r = quick_fits["orig"]
+    assert r.batch_size == len(seed004_fit.FIT_SHAPES) * (len(seed004_fit.FREE) + 1)
+    assert r.n_simulations == r.n_evaluations * r.batch_size
+    assert list(r.history.columns[:2]) == ["start", "evaluation"]
+    assert np.isfinite(r.loss) and r.loss >= 0
+
+
+def test_known_optimum_is_recovered():
+    """Synthetic reference from bumper_stiffness_scale = 0.4 on a short isolated impact; start at 1.0.
+
+    The reference comes from the fitter's own compiled batch (size ncase x (nfree + 1) = 2), so the
+    test compiles one rollout."""
+    sc = seed004_fit.scenario(quick=True, setup="isolated")
+    base = seed004_fit.case_params("shape1")
+    truth = base.replace(bumper_stiffness_scale=0.4)
+    met, _ = rollout.compiled_rollout(sc)(P.stack([truth, truth]))
+    keys = ("tibia_up_moment", "tibia_midup_moment", "knee_shear")
+    ref = {k: float(met[k][0]) for k in keys}
+    r = calibrate_batched(sc, P.stack([base]), free=["bumper_stiffness_scale"], reference=ref,
+                          bounds={"bumper_stiffness_scale": (0.1, 2.0)}, starts=[[1.0]], max_nfev=15, verbose=False)
+    np.testing.assert_allclose(r.values["bumper_stiffness_scale"], 0.4, rtol=0.01)
+    assert r.loss < 1e-4
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(free=[]), "non-empty list"),
+    (dict(free=["bumper_curve"]), "not a scalar Params field"),
+    (dict(bounds={}), "needs bounds"),
+    (dict(bounds={"bumper_stiffness_scale": (0.0, 2.0)}), "0 < low < high"),
+    (dict(bounds={"bumper_stiffness_scale": (0.1, 500.0)}), "0 < low < high"),
+    (dict(starts=[[5.0]]), "strictly inside its bounds"),
+    (dict(starts=[[1.0, 1.0]]), r"starts must have shape \(nstart, 1\)"),
+])
+def test_bad_input_names_the_field(kw, match):
+    sc = seed004_fit.scenario(quick=True, setup="isolated")
+    args = dict(free=["bumper_stiffness_scale"], reference={"tibia_up_moment_Nm": 100.0},
+                bounds={"bumper_stiffness_scale": (0.1, 2.0)}, starts=[[1.0]])
+    args.update(kw)
+    with pytest.raises(ParamError, match=match):
+        calibrate_batched(sc, P.stack([P.default_params("shape1", paramsets.ASSUMED)]), **args)
+
+
+def test_params_not_batched_over_the_cases_is_refused():
+    sc = seed004_fit.scenario(quick=True, setup="isolated")
+    with pytest.raises(ParamError, match="batched over the 2 case"):
+        calibrate_batched(sc, P.stack([P.default_params("shape1", paramsets.ASSUMED)]),
+                          free=["bumper_stiffness_scale"], reference=[{"tibia_up_moment_Nm": 1.0}] * 2,
+                          bounds={"bumper_stiffness_scale": (0.1, 2.0)}, starts=[[1.0]])
