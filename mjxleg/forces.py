@@ -180,6 +180,28 @@ def bending_moment(angle, rate, stiffness, damping, alpha=1.0):
     return alpha * stiffness * angle + damping * rate
 
 
+def part_penetration(sep: jax.Array, radius: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """Penetration of a front-end part (a horizontal cylinder along y) into a segment, and its push direction.
+
+    ``sep`` (..., 2) is the x-z separation of the segment's closest point from the part's axis (segment minus
+    axis; the car is at -x), ``radius`` the sum of the two radii.  In front of the axis (``sep_x >= 0``) the
+    part is its cylinder: ``pen = radius - |sep|``, pushed along ``sep``.  Behind the axis it is a slab of
+    the cylinder's height reaching into the car: ``pen = radius - |sep_z| + |sep_x|``, pushed in +x.  Both
+    agree at ``sep_x = 0``, so the penetration is continuous and keeps growing as a segment is driven past
+    the axis; with the cylinder alone a limb pressed harder than the radii passes through the part (the
+    force vanishes once the segment is behind the axis).
+
+    Returns:
+      (pen (...), unit normal (..., 2) in x-z).
+    """
+    front = sep[..., 0] >= 0.0
+    dist = safe_norm(jnp.stack([jnp.maximum(sep[..., 0], 0.0), sep[..., 1]], -1))
+    pen = jnp.where(front, radius - dist, radius - jnp.abs(sep[..., 1]) - sep[..., 0])
+    n_front = sep / jnp.maximum(safe_norm(sep), 1e-9)[..., None]
+    normal = jnp.where(front[..., None], n_front, jnp.array([1.0, 0.0], sep.dtype))
+    return pen, normal
+
+
 def closest_point_xz(a: jax.Array, b: jax.Array, c_xz: jax.Array):
     """Closest point of segment ``a-b`` to a horizontal line along y through ``c_xz`` (x, z).
 

@@ -106,8 +106,10 @@ def check_fracture(duration: float = 0.010, x0=(6000.0, 8e-3), rel_step: float =
     temperature (a wide one, as calibration starts from)."""
     import mjxleg
 
-    sc = _one_record(dict(anthropometry="cn50m", duration=duration, fracture="force_duration"))
-    base = jax.tree_util.tree_map(jnp.asarray, mjxleg.default_params()).replace(
+    # on the assumed set: the 2 kN floor was chosen against its ~3.6 kN section loads (the calibrated
+    # front-end loads the tibia less; the check is of the gradients, not of the calibration)
+    sc = _one_record(dict(anthropometry="cn50m", duration=duration, fracture="force_duration", param_set="assumed"))
+    base = jax.tree_util.tree_map(jnp.asarray, mjxleg.default_params(param_set="assumed")).replace(
         butt_mass=2.0, tibia_fracture_force=2000.0, fracture_width=width)
     return _jacobian_check(sc, base, FRACTURE_PARAMS, FRACTURE_METRICS, x0, rel_step)
 

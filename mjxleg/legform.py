@@ -194,23 +194,15 @@ def contact_curves(p: P.Params):
 def _contact(lf: Legform, k: Kin, p: P.Params, veh_x, fe_radius):
     """Penetration (3, 2) of each front-end part into each legform segment, with contact data.
 
-    In front of a part's axis (separation ``sep_x >= 0``, the legform's side) the part is its cylinder:
-    ``pen = r_segment + r_part - |sep|``, pushed along ``sep``.  Behind the axis the part is a slab of the
-    cylinder's height reaching into the car: ``pen = r_segment + r_part - |sep_z| + |sep_x|``, pushed in +x.
-    Both agree at ``sep_x = 0``, so the penetration is continuous and keeps growing when the rigid 13.4 kg
-    legform drives deeper than the radii (the cylinder alone lets it pass through the part's axis: seen
-    with the Shape-1 bumper at 40 km/h, the force vanished at 116 mm).  Returns (pen, points, normals (3, 2, 2)).
+    ``forces.part_penetration``: the part's cylinder in front of its axis, a slab behind it (the cylinder
+    alone let the rigid 13.4 kg legform pass through the Shape-1 bumper at 40 km/h; the force vanished at
+    116 mm).  Returns (pen, points, normals (3, 2, 2)).
     """
     a, _ = _points(lf, k, lf.contact_body, lf.contact_a)
     b, _ = _points(lf, k, lf.contact_body, lf.contact_b)
     centre, fe_r, _, _ = _frontend_geometry(types.SimpleNamespace(frontend_radius=fe_radius), p, veh_x)
     t, q, sep = jax.vmap(lambda c: jax.vmap(F.closest_point_xz, in_axes=(0, 0, None))(a, b, c))(centre)
-    r = jnp.asarray(lf.contact_radius)[None, :] + fe_r[:, None]
-    front = sep[..., 0] >= 0.0
-    dist = F.safe_norm(jnp.stack([jnp.maximum(sep[..., 0], 0.0), sep[..., 1]], -1))
-    pen = jnp.where(front, r - dist, r - jnp.abs(sep[..., 1]) - sep[..., 0])
-    n_front = sep / jnp.maximum(F.safe_norm(sep), 1e-9)[..., None]
-    normal = jnp.where(front[..., None], n_front, jnp.array([1.0, 0.0], sep.dtype))
+    pen, normal = F.part_penetration(sep, jnp.asarray(lf.contact_radius)[None, :] + fe_r[:, None])
     return pen, q, normal
 
 

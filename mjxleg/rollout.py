@@ -105,14 +105,20 @@ def _frontend_geometry(lm: LegModel, p: Params, veh_x):
 
 
 def frontend_penetration(lm: LegModel, k: Kin, p: Params, veh_x):
-    """Penetration (3, nc) of each front-end part into each contact segment, with contact data."""
+    """Penetration (3, nc) of each front-end part into each contact segment, with contact data.
+
+    The part is its cylinder in front of its axis and a slab behind it (``forces.part_penetration``), so a
+    segment driven past the axis keeps being pushed instead of passing through the car.
+
+    Returns:
+      (pen (3, nc), closest points (3, nc, 3), push normals (3, nc, 2) in x-z, curves, force scales).
+    """
     a, va = _points(lm, k, lm.contact_body, lm.contact_a)
     b, _ = _points(lm, k, lm.contact_body, lm.contact_b)
     centre, fe_r, curves, scale = _frontend_geometry(lm, p, veh_x)
     t, q, sep = jax.vmap(lambda c: jax.vmap(F.closest_point_xz, in_axes=(0, 0, None))(a, b, c))(centre)
-    dist = F.safe_norm(sep)
-    pen = jnp.asarray(lm.contact_radius)[None, :] + fe_r[:, None] - dist
-    return pen, q, sep, dist, curves, scale
+    pen, n2 = F.part_penetration(sep, jnp.asarray(lm.contact_radius)[None, :] + fe_r[:, None])
+    return pen, q, n2, curves, scale
 
 
 def _condyle_pairs(lm):
@@ -227,11 +233,10 @@ def custom_forces(lm: LegModel, sc: Scenario, p: Params, k: Kin, fs: ForceState)
         limb_aux.append(la)
 
     # --- front-end parts against every contact segment
-    pen_fe, q, sep, dist, curves, scale = frontend_penetration(lm, k, p, fs.veh_x)
+    pen_fe, q, n2, curves, scale = frontend_penetration(lm, k, p, fs.veh_x)
     nc = len(lm.contact_body)
     seg_body = np.broadcast_to(lm.contact_body, (3, nc))
     _, vq = _points(lm, k, seg_body, _to_local(k, seg_body, q))
-    n2 = sep / jnp.maximum(dist, 1e-9)[..., None]
     n3 = jnp.stack([n2[..., 0], jnp.zeros_like(n2[..., 0]), n2[..., 1]], -1)
     vrel = vq - jnp.stack([fs.veh_v, 0.0 * fs.veh_v, 0.0 * fs.veh_v])
     pen_rate_fe = -F.dot_last(vrel, n3)

@@ -406,3 +406,18 @@ def test_closest_point_ignores_y_and_handles_degenerate_segment():
     assert all_finite((t, q, sep))
     close(q, [0.1, 0.2, 0.0], atol=1e-7)
     close(sep, [-0.2, -0.5], atol=1e-7)
+
+
+def test_part_penetration_cylinder_in_front_slab_behind():
+    """forces.part_penetration by hand (radii sum 0.1 m): in front of the axis the cylinder (radius - |sep|,
+    along sep); behind it a slab (radius - |sep_z| + |sep_x|, pushed +x); equal at sep_x = 0 (exact)."""
+    from mjxleg.forces import part_penetration
+
+    sep = jnp.array([[0.06, 0.08], [0.0, 0.03], [-0.05, 0.03], [-0.2, 0.0]])
+    pen, n = part_penetration(sep, jnp.asarray(0.1))
+    np.testing.assert_allclose(pen, [0.0, 0.07, 0.12, 0.3], atol=1e-7)
+    np.testing.assert_allclose(n, [[0.6, 0.8], [0.0, 1.0], [1.0, 0.0], [1.0, 0.0]], atol=1e-7)
+    eps = 1e-6
+    a, _ = part_penetration(jnp.array([eps, 0.03]), jnp.asarray(0.1))
+    b, _ = part_penetration(jnp.array([-eps, 0.03]), jnp.asarray(0.1))
+    np.testing.assert_allclose(a, b, atol=3e-6)   # continuous across the axis

@@ -132,7 +132,8 @@ def test_rollout_fractures_the_tibia_and_reports_it():
     and a 6 kN instant force (T = 3.4 ms at the ~3.6 kN section loads of this impact) the tibia fractures
     (a tibia section, at 2-8 ms), alpha falls and the tibia-up moment peak is below the intact one; with the
     default curve (floor 6.78 kN, above those loads) it does not."""
-    sc = mjxleg.Scenario(anthropometry="cn50m", duration=0.010, fracture="force_duration")
+    # the assumed set: the docstring's ~3.6 kN section loads are those of its (uncalibrated) front-end
+    sc = mjxleg.Scenario(anthropometry="cn50m", duration=0.010, fracture="force_duration", param_set="assumed")
     grid = {"butt_mass": [2.0, 2.0], "tibia_fracture_force": [2000.0, float(C.TIBIA_FRACTURE_FORCE_FLOOR)],
             "tibia_fracture_force_instant": [6000.0, float(C.TIBIA_FRACTURE_FORCE_INSTANT)]}
     df = mjxleg.sweep(sc, grid, progress=False)

@@ -104,3 +104,36 @@ def test_params_not_batched_over_the_cases_is_refused():
         calibrate_batched(sc, P.stack([P.default_params("shape1", paramsets.ASSUMED)]),
                           free=["bumper_stiffness_scale"], reference=[{"tibia_up_moment_Nm": 1.0}] * 2,
                           bounds={"bumper_stiffness_scale": (0.1, 2.0)}, starts=[[1.0]])
+
+
+@pytest.mark.slow
+def test_checked_in_set_equals_a_fresh_fit(tmp_path):
+    """Acceptance of the calibrated model: ``mjxleg run seed004_fit`` reproduces the checked-in
+    ``seed004_fullbody`` set, every value to 1 % relative (slow tier: the full fit, ~1-3 min)."""
+    seed004_fit.run(tmp_path)
+    fresh = paramsets.from_json((tmp_path / "seed004_fullbody.json").read_text())
+    shipped = paramsets.load(paramsets.DEFAULT)
+    assert [e.name for e in fresh.entries] == [e.name for e in shipped.entries]
+    for a, b in zip(fresh.entries, shipped.entries):
+        np.testing.assert_allclose(a.value, b.value, rtol=0.01, err_msg=a.name)
+    for name in ("fit.csv", "parameters.csv", "loss_history.csv", "predictions.csv", "fit_vs_seed.png"):
+        assert (tmp_path / name).stat().st_size > 0, name
+
+
+def test_predictions_on_a_hand_made_case():
+    """predictions(): an isolated limb at exactly 1.1 x the seed's isolated values gives +10 % on every metric and
+    a mean of 10 %; the grid optimum is the mass whose row equals our full body (exact)."""
+    tab = published.seed004_tables()
+    metrics = list(seed004_fit.METRICS)
+    iso = tab[tab["model"] == "isolated"][["shape", "butt_mass_kg", *metrics]].copy()
+    iso[metrics] = iso[metrics] * 1.1
+    fb = iso[iso["butt_mass_kg"] == 3.0].drop(columns="butt_mass_kg").assign(rupture=False)
+    pred = seed004_fit.predictions(iso.reset_index(drop=True), fb.reset_index(drop=True), tab)
+    per = pred[pred["kind"] == "isolated"]
+    assert len(per) == 2 * 8 * len(metrics)
+    np.testing.assert_allclose(per["relerr"], 0.1, rtol=1e-9)
+    np.testing.assert_allclose(pred.loc[pred["kind"] == "isolated_mean", "ours"], 0.1, rtol=1e-9)
+    opt = pred[pred["kind"] == "optimal_mass"].set_index("shape")
+    assert list(opt.index) == ["shape1", "shape2"]
+    np.testing.assert_array_equal(opt["ours"], [3.0, 3.0])
+    np.testing.assert_array_equal(opt["seed"], [1.0, 3.0])

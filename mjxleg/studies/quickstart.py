@@ -1,8 +1,10 @@
 """Quickstart: the seed-004 isolated lower limb with 0-7 kg buttock mass against one front-end.
 
 The Chinese 50th-percentile male limb (seed 004) is launched at 40 km/h into the fixed Shape 1
-front-end, once per buttock mass, in one batched sweep.  The table puts seed 004's Table A1
-(isolated limb, same masses) next to ours, with the relative error.
+front-end, once per buttock mass, in one batched sweep, on the default parameter set
+(``seed004_fullbody``: front-end and bone inputs fitted to seed 004's full-body rows, never to these
+isolated rows, so every number here is a prediction).  The table puts seed 004's Table A1 (isolated
+limb, same masses) next to ours, with the relative error.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .. import api, published
+from .. import api, paramsets, published
 from .. import params as P
 from ..scenario import Scenario
 
@@ -20,9 +22,12 @@ DESCRIPTION = "isolated Chinese 50th-male limb, buttock mass 0-7 kg, Shape 1 fro
 COLUMNS = ["butt_mass_kg", *published.SEED004_METRICS, "status"]
 
 
+SCENARIO_SET = paramsets.DEFAULT
+
+
 def scenario(quick: bool = False) -> Scenario:
     return Scenario(anthropometry="cn50m", setup="isolated", frontend="shape1",
-                    duration=0.010 if quick else 0.050)
+                    duration=0.010 if quick else 0.050, param_set=SCENARIO_SET)
 
 
 def masses(quick: bool = False) -> np.ndarray:
@@ -59,7 +64,12 @@ def _print_table(comp: pd.DataFrame) -> None:
         print("Quickstart: isolated limb vs seed 004 Table A1 (Shape 1); ours | published")
         print(comp[show].round(1).to_string(index=False))
         err = comp[[c for c in comp.columns if c.endswith("_relerr_pct")]].abs()
+        moments = [f"{c}_relerr_pct" for c in published.SEED004_METRICS if c.endswith("_Nm")]
+        print(f"parameter set: {SCENARIO_SET} (mjxleg.paramsets; fitted to seed 004's full-body rows only)")
         print(f"mean |relative error| against Table A1 over all 10 metrics: {np.nanmean(err.to_numpy()):.0f} %")
+        print(f"mean |relative error| over the 7 bone moments: {np.nanmean(err[moments].to_numpy()):.0f} %; "
+              "over the 3 ligament elongations (seed 004 reads them at rupture, ours stay intact): "
+              f"{np.nanmean(err.drop(columns=moments).to_numpy()):.0f} %")
 
 
 def _plot(df: pd.DataFrame, ref: pd.DataFrame, path: Path) -> None:

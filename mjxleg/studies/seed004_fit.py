@@ -246,23 +246,24 @@ def predictions(iso: pd.DataFrame, fb: pd.DataFrame, tab: pd.DataFrame) -> pd.Da
     moments = [m for m in METRICS if m.endswith("_Nm")]
     for s in FIT_SHAPES:
         ref = tab[(tab["shape"] == s) & (tab["model"] == "isolated")].set_index("butt_mass_kg")
-        per = []
+        per_metric = []
         for _, row in iso[iso["shape"] == s].iterrows():
             m = float(row["butt_mass_kg"])
-            if m not in ref.index:
-                continue
-            for c in METRICS:
-                seed = float(ref.loc[m, c])
-                rows.append({"kind": "isolated", "shape": s, "butt_mass_kg": m, "metric": c, "ours": float(row[c]),
-                             "seed": seed, "relerr": (float(row[c]) - seed) / seed})
-            per.append(rows[-len(METRICS):])
-        for group in [[r] for r in per] + [sum(per, [])]:
-            flat = [r for g in group for r in (g if isinstance(g, list) else [g])]
-            mass = flat[0]["butt_mass_kg"] if len(group) == 1 else np.nan
+            if m in ref.index:
+                per_metric += [{"kind": "isolated", "shape": s, "butt_mass_kg": m, "metric": c, "ours": float(row[c]),
+                                "seed": float(ref.loc[m, c]),
+                                "relerr": (float(row[c]) - float(ref.loc[m, c])) / float(ref.loc[m, c])}
+                               for c in METRICS]
+        rows += per_metric
+        d = pd.DataFrame(per_metric)
+        if d.empty:
+            continue
+        for mass in [*sorted(d["butt_mass_kg"].unique()), np.nan]:
+            at = d if np.isnan(mass) else d[d["butt_mass_kg"] == mass]
             for name, cols in (("all_10", METRICS), ("moments_7", moments)):
-                e = [abs(r["relerr"]) for r in flat if r["metric"] in cols]
                 rows.append({"kind": "isolated_mean", "shape": s, "butt_mass_kg": mass, "metric": name,
-                             "ours": float(np.mean(e)), "seed": np.nan, "relerr": np.nan})
+                             "ours": float(at.loc[at["metric"].isin(cols), "relerr"].abs().mean()),
+                             "seed": np.nan, "relerr": np.nan})
     pub = published.seed004_optimal_mass().set_index("shape")["optimal_mass_kg"]
     parts = []
     for s in sorted(set(iso["shape"])):
