@@ -70,8 +70,8 @@ class CalibrationResult:
       free: the free parameter names, in the column order of the arrays below.
       bounds: free name -> (low, high) used by the reparametrisation.
       start_values: ``(nstart, nfree)`` starting values.
-      final_values: ``(nstart, nfree)`` fitted values of every start.
-      final_losses: ``(nstart,)`` final loss of every start.
+      final_values: ``(nstart, nfree)`` fitted values of every start: its best iterate at the sharp temperature.
+      final_losses: ``(nstart,)`` loss of each start at its fitted values.
       best_start: index of the start with the lowest final loss.
       loss_history_all: ``(steps, nstart)``.
       grad_norm_history_all: ``(steps, nstart)``.
@@ -624,7 +624,8 @@ def calibrate(scenario: Scenario, params0=None, *, free: Sequence[str], referenc
     tangents on one forward pass).  The rupture-mask temperature ``damage_width`` goes
     geometrically from its wide value at step 0 to its sharp value at
     ``ANNEAL_FRACTION * (steps - 1)`` and stays sharp after.  All starts advance together in
-    one compiled step; the start with the lowest final loss is returned.  With the default optimizer
+    one compiled step; each start keeps its best iterate at the sharp temperature (the last one
+    can be worse on a rough loss), and the start with the lowest such loss is returned.  With the default optimizer
     (``optax.adam(DEFAULT_LEARNING_RATE)``) the step decays by a cosine to
     ``DEFAULT_FINAL_LR_FRACTION`` of its initial size; a user optimizer is applied as given.
 
@@ -746,16 +747,30 @@ def calibrate(scenario: Scenario, params0=None, *, free: Sequence[str], referenc
     if verbose:
         print(f"calibrate: {nstart} start(s), free {list(pr.free)}, {len(pr.ref_keys)} metric(s), "
               f"{steps} steps, compile {compile_s:.1f} s")
+    # each start's best iterate among those evaluated at the sharp temperature (losses at a wider one are
+    # not comparable); the optimizer's last iterate can be worse than an earlier one on a rough loss
+    best_loss = np.full(nstart, np.inf)
+    best_z = np.zeros((nstart, nfree))
+    best_m = None
     for i in range(steps + 1):
         # the extra last call evaluates the final iterate (its update is discarded)
         w = widths[min(i, steps - 1)] if i < steps else sharp
         lr = _lr_factor(min(i, steps - 1), steps, default_opt)
         z_new, state_new, val, g, mvec, _ = fn(z, state, *shared, jnp.asarray(w, dtype), jnp.asarray(lr, dtype))
-        val_h, g_h, z_h = results.to_host((val, g, z))
+        val_h, g_h, z_h, m_h = results.to_host((val, g, z, mvec))
         zs[i] = z_h
+        if w == sharp:
+            v = np.where(np.isfinite(np.asarray(val_h, float)), np.asarray(val_h, float), np.inf)
+            better = v < best_loss if i < steps else v <= best_loss
+            if best_m is None:
+                best_m = np.zeros_like(np.asarray(m_h, float))
+            best_loss = np.where(better, v, best_loss)
+            best_z[better] = np.asarray(z_h, float)[better]
+            best_m[better] = np.asarray(m_h, float)[better]
         if i == steps:
-            final_losses = np.asarray(val_h, float)
-            final_m = np.asarray(results.to_host(mvec), float)
+            final_losses = np.where(np.isfinite(best_loss), best_loss, np.asarray(val_h, float))
+            final_m = best_m
+            zb = np.where(np.isfinite(best_loss)[:, None], best_z, np.asarray(z_h, float))
             break
         losses[i] = val_h
         gnorms[i] = np.linalg.norm(np.asarray(g_h, float), axis=-1)
@@ -767,7 +782,7 @@ def calibrate(scenario: Scenario, params0=None, *, free: Sequence[str], referenc
                   f"|grad| {gnorms[i, best]:.3g}  [{vals}]")
         z, state = z_new, state_new
     xs = _from_z(zs, lo, hi)
-    final_values = xs[-1]
+    final_values = _from_z(zb, lo, hi)
     if not np.any(np.isfinite(final_losses)):
         raise FloatingPointError("calibration diverged: the final loss of every start is not finite")
     best = int(np.nanargmin(np.where(np.isfinite(final_losses), final_losses, np.nan)))

@@ -1,9 +1,12 @@
+
 """Pieces of ``mjxleg bench`` that can run in CI (the benchmark itself is ``mjxleg bench --out DIR``).
 
 References: the native model is built from our model's own numbers (ligament stiffness and rest
 lengths, bending-hinge and knee constants, front-end characteristics), checked entry by entry;
 the native impact must decelerate the limb; the worker layout must return every variant.
 """
+
+import dataclasses
 
 import numpy as np
 import pytest
@@ -14,7 +17,9 @@ from mjxleg import constants as C
 
 @pytest.fixture(scope="module")
 def native():
-    sc = bench.scenario()
+    # the assumed set: the deceleration bound below was set against its front-end stiffness (the calibrated,
+    # softer front-end slows the limb by 2.8 m/s in 50 ms instead)
+    sc = dataclasses.replace(bench.scenario(), param_set="assumed")
     models, state = bench.native_models(sc)
     return sc, models, state
 

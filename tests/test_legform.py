@@ -12,6 +12,7 @@ from mujoco import mjx
 from mjxleg import constants as C
 from mjxleg import legform as L
 from mjxleg import params as P
+from mjxleg import paramsets
 from mjxleg.errors import ParamError
 from mjxleg.rollout import _accumulate, kin_from_mjx
 
@@ -175,7 +176,11 @@ def test_legform_is_stopped_by_the_bumper_not_passed_through():
     legform drove through the bumper's axis at 116 mm penetration, the force vanished and it kept -7.8 m/s."""
     from mjxleg.studies import bumper_height
 
-    pb = P.stack([bumper_height.simplified_bumper(L.KNEE_HEIGHT + o) for o in (-0.08, 0.08)])
+    # the assumed Shape-1 bumper, the one this check was made with (the calibrated one is softer and takes
+    # longer than 40 ms to stop the legform)
+    assumed = P.default_params("shape1", paramsets.ASSUMED)
+    fe = {n: float(getattr(assumed, n)) for n in ("bumper_stiffness_scale", "frontend_damping")}
+    pb = P.stack([bumper_height.simplified_bumper(L.KNEE_HEIGHT + o, **fe) for o in (-0.08, 0.08)])
     df, h = L.simulate("shape1", pb, duration=0.04, histories=True)
     q, t = h["qpos"], h["time"]
     v = (q[:, -1, 0] - q[:, -51, 0]) / (t[:, -1] - t[:, -51])

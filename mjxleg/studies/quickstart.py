@@ -68,8 +68,7 @@ def _print_table(comp: pd.DataFrame) -> None:
         print(f"parameter set: {SCENARIO_SET} (mjxleg.paramsets; fitted to seed 004's full-body rows only)")
         print(f"mean |relative error| against Table A1 over all 10 metrics: {np.nanmean(err.to_numpy()):.0f} %")
         print(f"mean |relative error| over the 7 bone moments: {np.nanmean(err[moments].to_numpy()):.0f} %; "
-              "over the 3 ligament elongations (seed 004 reads them at rupture, ours stay intact): "
-              f"{np.nanmean(err.drop(columns=moments).to_numpy()):.0f} %")
+              f"over the 3 ligament elongations: {np.nanmean(err.drop(columns=moments).to_numpy()):.0f} %")
 
 
 def _plot(df: pd.DataFrame, ref: pd.DataFrame, path: Path) -> None:
