@@ -760,13 +760,14 @@ def calibrate(scenario: Scenario, params0=None, *, free: Sequence[str], referenc
         val_h, g_h, z_h, m_h = results.to_host((val, g, z, mvec))
         zs[i] = z_h
         if w == sharp:
-            v = np.where(np.isfinite(np.asarray(val_h, float)), np.asarray(val_h, float), np.inf)
-            better = v < best_loss if i < steps else v <= best_loss
-            if best_m is None:
-                best_m = np.zeros_like(np.asarray(m_h, float))
+            v = np.asarray(val_h, float)
+            v = np.where(np.isfinite(v), v, np.inf)
+            better = v < best_loss if i < steps else v <= best_loss   # ties go to the later iterate
+            m_host = np.asarray(m_h, float)
+            best_m = np.zeros_like(m_host) if best_m is None else best_m
             best_loss = np.where(better, v, best_loss)
             best_z[better] = np.asarray(z_h, float)[better]
-            best_m[better] = np.asarray(m_h, float)[better]
+            best_m[better] = m_host[better]
         if i == steps:
             final_losses = np.where(np.isfinite(best_loss), best_loss, np.asarray(val_h, float))
             final_m = best_m

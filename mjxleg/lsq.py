@@ -82,7 +82,7 @@ class BatchedFitResult:
     wall_s: float
 
 
-def _check_free(scenario: Scenario, free, bounds, starts) -> tuple:
+def _check_free(free, bounds, starts) -> tuple:
     if isinstance(free, str) or not free:
         raise ParamError("free must be a non-empty list of Params field names")
     free = tuple(free)
@@ -136,7 +136,7 @@ def calibrate_batched(scenario: Scenario, params0: P.Params, *, free: Sequence[s
       ParamError: bad free names, bounds, starts, reference, or params0 not batched over the cases.
     """
     t_start = time.perf_counter()
-    free, b, s = _check_free(scenario, free, bounds, starts)
+    free, b, s = _check_free(free, bounds, starts)
     refs, multi = _resolve_references(scenario, reference, metrics)
     ncase = len(refs)
     names = tuple(refs[0])

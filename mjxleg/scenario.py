@@ -105,8 +105,7 @@ class Scenario:
             raise ParamError(f"fracture must be one of {fracture_lib.CRITERIA}, got {self.fracture!r}")
         if self.engine not in ENGINES:
             raise ParamError(f"engine must be one of {ENGINES}, got {self.engine!r}")
-        if self.param_set not in paramsets.names():
-            raise ParamError(f"param_set must be one of {paramsets.names()}, got {self.param_set!r}")
+        paramsets.load(self.param_set)   # raises ParamError naming the known sets (cached: no file read per Scenario)
         if self.ligament_set not in ("wittek2000", "lenhart2015"):
             raise ParamError(f"ligament_set must be 'wittek2000' or 'lenhart2015', got {self.ligament_set!r}")
         if not (isinstance(self.timestep, (int, float)) and 1e-6 <= self.timestep <= 1e-3):
