@@ -1,98 +1,68 @@
-"""mjxleg: batched, differentiable pedestrian lower-limb impact simulation on MuJoCo MJX.
+"""mjxleg: batched, differentiable pedestrian lower-limb impact simulation in JAX, checked against MuJoCo C.
 
 Quick use::
 
     import mjxleg
+    mjxleg.enable_caches()   # optional: compile once per shape across processes (the CLI does this)
     r = mjxleg.simulate(mjxleg.Scenario(), butt_mass=2.0)
     df = mjxleg.sweep(mjxleg.Scenario(), {"butt_mass": [0.0, 1.0, 2.0]})
+
+Importing mjxleg changes nothing in the process: no environment variable, no JAX setting, no
+stream and no matplotlib backend.  The public names below load their subpackage on first use
+(PEP 562), so ``import mjxleg`` itself imports neither JAX nor MuJoCo; the persistent caches are
+turned on only by :func:`enable_caches`.
 """
 
-import contextlib as _contextlib
-import io as _io
-import os as _os
-import sys as _sys
+from __future__ import annotations
 
-import jax as _jax
+import importlib
+from typing import TYPE_CHECKING
 
-# Offscreen rendering (mjxleg.render): on Linux without a display, MuJoCo's default GLFW backend
-# cannot open a context; Mesa's EGL renders headless.  Set before MuJoCo's GL module is imported;
-# an explicit MUJOCO_GL wins.
-if _sys.platform.startswith("linux") and not (_os.environ.get("DISPLAY") or _os.environ.get("WAYLAND_DISPLAY")):
-    _os.environ.setdefault("MUJOCO_GL", "egl")
-
-# mujoco.mjx prints a notice on stdout when the optional warp backend is absent; keep stdout clean.
-with _contextlib.redirect_stdout(_io.StringIO()):
-    from mujoco import mjx as _mjx  # noqa: F401
-
-
-def _enable_compilation_cache() -> None:
-    """JAX persistent compilation cache (design.md: compile once per study).
-
-    ``MJXLEG_CACHE_DIR`` sets the folder (default ``~/.cache/mjxleg/jax``); ``MJXLEG_CACHE_DIR=off``
-    disables it.
-    """
-    path = _os.environ.get("MJXLEG_CACHE_DIR", _os.path.join(_os.path.expanduser("~"), ".cache", "mjxleg", "jax"))
-    if path.lower() == "off":
-        return
-    try:
-        _os.makedirs(path, exist_ok=True)
-        _jax.config.update("jax_compilation_cache_dir", path)
-        _jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
-        _jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
-    except (OSError, AttributeError):  # read-only home, or an older jax
-        pass
-
-
-def _atomic_cache_writes() -> None:
-    """Make the persistent cache's writes atomic: write a temporary file, then rename it.
-
-    jax 0.10's ``LRUCache.put`` writes an entry in place (``path.write_bytes``).  A reader in another
-    process (dask workers, a second run) can then load a half-written executable, and a writer
-    killed mid-write (``tests/test_resume_kill.py`` SIGKILLs a sweep) leaves a truncated one.  With a
-    rename a reader sees no entry or a whole one.  Falls back to jax's own ``put`` for caches with
-    eviction or non-local paths, and when the internals differ.  (A CI segfault in
-    ``compilation_cache.get_executable_and_time`` first blamed on this was the kernel's map limit:
-    ``tests/conftest.py``.)
-    """
-    try:
-        from jax._src import lru_cache as _lru
-    except ImportError:  # pragma: no cover - other jax versions
-        return
-    original = getattr(_lru.LRUCache, "put", None)
-    suffix = getattr(_lru, "_CACHE_SUFFIX", None)
-    if original is None or suffix is None or getattr(original, "_mjxleg_atomic", False):
-        return
-
-    def put(self, key: str, value: bytes) -> None:
-        if not key or getattr(self, "eviction_enabled", True):
-            return original(self, key, value)
-        try:
-            final = _os.fspath(self.path / f"{key}{suffix}")
-        except TypeError:  # a non-local (epath) cache
-            return original(self, key, value)
-        if _os.path.exists(final):
-            return None
-        tmp = f"{final}.{_os.getpid()}.tmp"
-        with open(tmp, "wb") as fh:
-            fh.write(value)
-        _os.replace(tmp, final)
-        return None
-
-    put._mjxleg_atomic = True
-    _lru.LRUCache.put = put
-
-
-_enable_compilation_cache()
-_atomic_cache_writes()
-
-from . import constants  # noqa: E402
-from .api import SimResult, simulate, sweep  # noqa: E402
-from .calibrate import CalibrationResult, calibrate  # noqa: E402
-from .errors import ParamError  # noqa: E402
-from .params import Params, default_params, make_params  # noqa: E402
-from .results import load  # noqa: E402
-from .scenario import Scenario  # noqa: E402
-
-__all__ = ["CalibrationResult", "Params", "ParamError", "Scenario", "SimResult", "constants", "default_params", "load",
-           "calibrate", "make_params", "simulate", "sweep"]
 __version__ = "0.1.0"
+
+_EXPORTS = {  # public name -> the module that defines it
+    "CalibrationResult": "mjxleg.calibration.gradient",
+    "calibrate": "mjxleg.calibration.gradient",
+    "ParamError": "mjxleg.errors",
+    "Params": "mjxleg.model.params",
+    "default_params": "mjxleg.model.params",
+    "make_params": "mjxleg.model.params",
+    "Scenario": "mjxleg.model.scenario",
+    "cache_info": "mjxleg.rollout.tracecache",
+    "clear_caches": "mjxleg.rollout.tracecache",
+    "enable_caches": "mjxleg.rollout.tracecache",
+    "load": "mjxleg.sweeps.results",
+    "sweep": "mjxleg.sweeps.runner",
+    "SimResult": "mjxleg.sweeps.single",
+    "simulate": "mjxleg.sweeps.single",
+}
+__all__ = ["CalibrationResult", "ParamError", "Params", "Scenario", "SimResult", "cache_info", "calibrate",
+           "clear_caches", "constants", "default_params", "enable_caches", "load", "make_params", "simulate",
+           "sweep"]
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(_EXPORTS[name]), name)
+    elif name == "constants":
+        value = importlib.import_module("mjxleg.constants")
+    else:
+        raise AttributeError(f"module 'mjxleg' has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})
+
+
+if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerly
+    from mjxleg import constants
+    from mjxleg.calibration.gradient import CalibrationResult, calibrate
+    from mjxleg.errors import ParamError
+    from mjxleg.model.params import Params, default_params, make_params
+    from mjxleg.model.scenario import Scenario
+    from mjxleg.rollout.tracecache import cache_info, clear_caches, enable_caches
+    from mjxleg.sweeps.results import load
+    from mjxleg.sweeps.runner import sweep
+    from mjxleg.sweeps.single import SimResult, simulate

@@ -20,7 +20,7 @@ timestep, buttock mass cycling 0-7 kg over the variants) and written to ``DIR/be
   ``grad_per_s_1`` and ``grad_per_s_batch64`` (the calibration loss with respect to buttock
   mass and ligament stiffness scale), ``cold_start_s``/``warm_start_s`` (``mjxleg run
   quickstart`` with empty and with filled persistent caches: JAX's compiled executables and
-  ``mjxleg.tracecache``'s traced programs), ``sims_per_s_1e3``
+  ``mjxleg.rollout.tracecache``'s traced programs), ``sims_per_s_1e3``
   and ``sims_per_s_1e5`` (cost growth; ``None`` when a size above ``growth_max`` was skipped),
   ``float32_vs_float64_max_relerr`` and ``dt_halving_max_relerr`` over the study's peak metrics,
   ``device_kind`` and ``versions``, and a ``profile`` of the step's most expensive XLA operations.
@@ -64,7 +64,7 @@ def _log(msg: str) -> None:
 def scenario(**kw):
     import dataclasses
 
-    from .studies import quickstart
+    from mjxleg.studies import quickstart
 
     return dataclasses.replace(quickstart.scenario(), **kw)
 
@@ -74,7 +74,7 @@ def variant_params(sc, n: int, start: int = 0):
     import jax
     import jax.numpy as jnp
 
-    from . import params as P
+    from mjxleg.model import params as P
 
     base = P.default_params(sc.frontend, sc.param_set)
     pb = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(jnp.asarray(x), (n,) + jnp.shape(x)), base)
@@ -88,7 +88,7 @@ def forward_in_process(sc, n: int, repeat: int = 1) -> dict:
     """Compile and time ``n`` variants in this process (all XLA threads); the median of ``repeat`` runs."""
     import jax
 
-    from . import rollout
+    from mjxleg import rollout
 
     pb = variant_params(sc, n)
     t = time.perf_counter()
@@ -110,7 +110,8 @@ def _worker_main(spec: dict) -> None:
         os.sched_setaffinity(0, {spec["core"]})
     import jax
 
-    from . import rollout, tracecache
+    from mjxleg import rollout
+    from mjxleg.rollout import tracecache
 
     sc = scenario(**spec.get("scenario", {}))
     n, chunk, start = spec["n"], spec["chunk"], spec["start"]
@@ -153,7 +154,7 @@ def forward_workers(sc_kw: dict, n: int, workers: int | None = None, chunk: int 
     """``n`` variants split over one single-threaded, core-pinned worker process per core.
 
     The first worker traces and compiles alone; the others start once it is ready and load its
-    program and executable from the persistent caches (``mjxleg.tracecache`` and JAX's).  An XLA
+    program and executable from the persistent caches (``mjxleg.rollout.tracecache`` and JAX's).  An XLA
     compile of the unrolled step peaks at ~2.1 GB, loading one at ~1.0 GB, so the processes'
     summed peak grows by a loading worker, not a compile, per extra core.  ``cache_dir`` (for
     example an empty folder, to measure a first run) replaces ``MJXLEG_CACHE_DIR``.  With
@@ -225,10 +226,12 @@ def native_models(sc):
     import jax
     import mujoco
 
-    from . import constants as C
-    from . import forces as F
-    from . import params as P
-    from . import rollout
+    from mjxleg import constants as C
+    from mjxleg import rollout
+    from mjxleg.model import params as P
+    from mjxleg.model.build import buttock_inertia
+    from mjxleg.physics import forces as F
+    from mjxleg.physics import knee
 
     lm = sc.model()
     base = P.default_params(sc.frontend, sc.param_set)
@@ -263,7 +266,7 @@ def native_models(sc):
         m.jnt_stiffness[m.dof_jntid[dof]] = k
         m.dof_damping[dof] = b
     kd = [float(C.KNEE_TRANS_DAMPING)] * 3 + [float(C.KNEE_ROT_DAMPING)] * 3
-    for dof, k, b in zip(limb.knee_dof, rollout.KNEE_SOFT_TISSUE_K, kd):
+    for dof, k, b in zip(limb.knee_dof, knee.KNEE_SOFT_TISSUE_K, kd):
         m.jnt_stiffness[m.dof_jntid[dof]] = k
         m.dof_damping[dof] = b
     for dof in limb.ankle_dof:
@@ -285,7 +288,7 @@ def native_models(sc):
     for mass in MASSES:
         mc = copy.copy(m)
         mc.body_mass[b] = mass
-        mc.body_inertia[b] = 0.4 * mass * 0.1**2
+        mc.body_inertia[b] = buttock_inertia(mass)
         models.append(mc)
     return models, state
 
@@ -327,8 +330,8 @@ def gradients(sc, batch: int = GRAD_BATCH) -> dict:
     import jax.numpy as jnp
     from mujoco import mjx
 
-    from . import rollout
-    from .calibrate import mse_rel
+    from mjxleg import rollout
+    from mjxleg.calibration import mse_rel
 
     lm = sc.model()
     m0 = mjx.put_model(lm.mj, impl="jax")
@@ -380,7 +383,7 @@ def _study_metrics(x64: bool, timestep: float | None) -> dict:
             "from mjxleg import api, published\nfrom mjxleg.studies import quickstart\n"
             "import dataclasses\nsc = quickstart.scenario()\n"
             + (f"sc = dataclasses.replace(sc, timestep={timestep!r})\n" if timestep else "")
-            + "df = api.sweep(sc, {'butt_mass': quickstart.masses()}, chunk_size=8, progress=False)\n"
+            + "df = runner.sweep(sc, {'butt_mass': quickstart.masses()}, chunk_size=8, progress=False)\n"
             "print(json.dumps({c: df[c].tolist() for c in published.SEED004_METRICS}))\n")
     env = dict(os.environ, JAX_ENABLE_X64="1" if x64 else "0")
     p = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
@@ -400,7 +403,7 @@ def _max_relerr(a: dict, b: dict) -> tuple[float, str]:
 
 
 def accuracy() -> dict:
-    from . import constants as C
+    from mjxleg import constants as C
 
     f32 = _study_metrics(False, None)
     f64 = _study_metrics(True, None)
@@ -420,7 +423,7 @@ def profile(sc, n: int = 1024, steps: int = 50, top: int = 12) -> list:
 
     import jax
 
-    from . import rollout
+    from mjxleg import rollout
 
     scp = dataclasses.replace(sc, duration=steps * sc.timestep)
     pb = variant_params(scp, n)
@@ -542,12 +545,10 @@ def run(out_dir: str | Path, *, sizes=SIZES, growth=GROWTH, growth_max: int = ma
 
 def plot(res: dict, path: Path) -> None:
     """Throughput against the number of variants: our layouts, and native MuJoCo C."""
-    import matplotlib
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    fig = Figure(figsize=(6.4, 4.0))
+    ax = fig.subplots()
     for layout, style in (("in_process", "o-"), ("workers", "s-")):
         pts = sorted((int(n), r[layout]["sims_per_s"]) for n, r in res.get("forward", {}).items() if layout in r)
         pts += sorted((int(n), r["sims_per_s"]) for n, r in (res.get("growth") or {}).items()
@@ -568,7 +569,6 @@ def plot(res: dict, path: Path) -> None:
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
 
 
 def print_table(res: dict) -> None:
@@ -594,4 +594,7 @@ def print_table(res: dict) -> None:
 
 if __name__ == "__main__":
     if len(sys.argv) == 3 and sys.argv[1] == "--worker":
+        from mjxleg.entry import setup_process
+
+        setup_process()   # a worker is an entry point: the same caches as the mjxleg command
         _worker_main(json.loads(sys.argv[2]))

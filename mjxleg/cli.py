@@ -1,14 +1,20 @@
 """Command line: ``mjxleg studies``, ``mjxleg run <study> --out DIR``, ``mjxleg constants``,
 ``mjxleg sweep CONFIG.toml --out DIR [--workers N | --scheduler ADDRESS]``, ``mjxleg validate CONFIG.toml``,
-``mjxleg render <study-or-config> --variant N --out DIR``, ``mjxleg setup-render``, ``mjxleg bench --out DIR``."""
+``mjxleg render <study-or-config> --variant N --out DIR``, ``mjxleg setup-render``, ``mjxleg bench --out DIR``,
+``mjxleg cache [--clear]``.
+
+The command is an entry point: it sets the process up (:func:`mjxleg.entry.setup_process`), which
+importing mjxleg never does.
+"""
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 
-from .errors import ParamError
+from mjxleg.errors import ParamError
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -58,10 +64,31 @@ def main(argv: list[str] | None = None) -> int:
                                     "fails. Exits 0 either way (only rendering needs OpenGL) unless --strict.")
     sr.add_argument("--no-install", action="store_true", help="only check, install nothing")
     sr.add_argument("--strict", action="store_true", help="exit 1 when rendering does not work")
+    ca = sub.add_parser("cache", help="print where the persistent caches are and their size; --clear empties them",
+                        description="The JAX compilation cache and mjxleg's trace cache ($MJXLEG_CACHE_DIR, default "
+                                    "~/.cache/mjxleg/jax). Both evict their least recently used entries past "
+                                    "$MJXLEG_CACHE_MAX_MB (default 2048).")
+    ca.add_argument("--clear", action="store_true", help="delete every cached entry")
     args = ap.parse_args(argv)
 
+    if args.cmd == "cache":
+        from mjxleg.rollout import tracecache
+
+        info = tracecache.cache_info()
+        if args.clear:
+            freed = tracecache.clear_caches()
+            print(f"cleared {info['path']}: {info['files']} files, {freed / 2**20:.1f} MB")
+        else:
+            print(f"{info['path']}: {info['files']} files, {info['bytes'] / 2**20:.1f} MB "
+                  f"(limit {float(os.environ.get(tracecache.CACHE_SIZE_ENV, tracecache.DEFAULT_MAX_MB)):g} MB "
+                  f"for JAX's entries, a quarter of it for the traced programs)")
+        return 0
+    from mjxleg.entry import setup_process
+
+    setup_process()
+
     if args.cmd == "setup-render":
-        from .render import setup_gl
+        from mjxleg.viz.render import setup_gl
         ok = setup_gl(install=not args.no_install, log=lambda m: print(m, file=sys.stderr))
         return 0 if ok or not args.strict else 1
 
@@ -69,21 +96,21 @@ def main(argv: list[str] | None = None) -> int:
         return _render(args)
 
     if args.cmd == "bench":
-        from . import bench
+        from mjxleg import bench
         bench.run(args.out, growth_max=args.growth_max, quick=args.quick)
         return 0
 
     if args.cmd in ("sweep", "validate"):
         return _sweep_or_validate(args)
 
-    from . import studies
+    from mjxleg import studies
 
     if args.cmd == "studies":
-        for name, (_, desc) in sorted(studies.STUDIES.items()):
+        for name, desc in sorted(studies.describe().items()):
             print(f"{name:14s} {desc}")
         return 0
     if args.cmd == "constants":
-        from .constants import table
+        from mjxleg.constants import table
         for name, value, unit, source in table():
             print(f"{name:32s} {value:>12.6g} {unit:18s} {source}")
         return 0
@@ -100,7 +127,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _render(args) -> int:
-    from . import render
+    from mjxleg import studies
 
     t0 = time.time()
     try:
@@ -114,8 +141,8 @@ def _render(args) -> int:
         print(f"mjxleg: error: --size must be WIDTHxHEIGHT in pixels, e.g. 320x480, got {args.size!r}", file=sys.stderr)
         return 2
     try:
-        res = render.render_variant(args.target, args.variant, args.out, times_ms=times, gif=not args.no_gif,
-                                    quick=args.quick, width=width, height=height)
+        res = studies.render_variant(args.target, args.variant, args.out, times_ms=times, gif=not args.no_gif,
+                                     quick=args.quick, width=width, height=height)
     except ParamError as e:
         print(f"mjxleg: error: {e}", file=sys.stderr)
         return 2
@@ -131,7 +158,7 @@ def _render(args) -> int:
 
 def _sweep_or_validate(args) -> int:
     """``mjxleg validate`` and ``mjxleg sweep``: the config is read and checked before anything starts."""
-    from . import config as config_lib
+    from mjxleg.sweeps import config as config_lib
 
     try:
         cfg = config_lib.load_config(args.config)
@@ -145,12 +172,12 @@ def _sweep_or_validate(args) -> int:
     if args.workers is not None and args.workers < 1:
         print(f"mjxleg: error: --workers must be >= 1, got {args.workers}", file=sys.stderr)
         return 2
-    from . import api, distributed
+    from mjxleg.sweeps import distributed, runner
 
     t0 = time.time()
     try:
         with distributed.client_for(workers=args.workers, scheduler=args.scheduler) as client:
-            api.sweep_config(cfg, args.out, client=client, progress=not args.quiet, collect=False)
+            runner.sweep_config(cfg, args.out, client=client, progress=not args.quiet, collect=False)
     except ParamError as e:
         print(f"mjxleg: error: {e}", file=sys.stderr)
         return 2

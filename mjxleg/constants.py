@@ -6,7 +6,7 @@ source was available the source string starts with ``ASSUMPTION`` and says
 what the number rests on; those are the first candidates for calibration
 (``mjxleg.calibrate``), never for hand tuning.
 
-Seed files are the studies in ``shared/seeds``:
+Seed files are the studies in the seed papers (``docs/references.md``):
 
 * seed 000 -- Kajzer/Yang et al., "Development and validation of a
   mathematical breakable leg model" (fracturable joint, Bunketorp tests).
@@ -59,8 +59,8 @@ CONDYLE_DAMPING = _c(
     "ASSUMPTION: ~20 % of critical damping of 500 N/mm against a ~3 kg shank (2*0.2*sqrt(5e5*3))")
 CONDYLE_RADIUS = _c(
     0.020, "m",
-    "ASSUMPTION: frontal-plane radius of the femoral condyles ~20 mm (sources.md lists condyle radii as "
-    "unsourced; Kurosawa et al. 1985 report posterior condyle radii of ~20 mm)")
+    "ASSUMPTION: frontal-plane radius of the femoral condyles ~20 mm (the source list, docs/references.md, lists "
+    "condyle radii as unsourced; Kurosawa et al. 1985 report posterior condyle radii of ~20 mm)")
 KNEE_ROT_DAMPING = _c(
     0.5, "N m s/rad",
     "ASSUMPTION: small passive damping of the three knee rotations, for numerical regularity")
@@ -88,7 +88,7 @@ LIG_RUPTURE_STRAIN = _c(0.25, "1", "seed 002: rupture at 25 % strain (average of
 LIG_TOE_STRAIN = _c(0.06, "1", "Blankevoort et al. 1991 (J Biomech Eng 113:263), toe-region strain 0.06")
 LIG_DAMAGE_WIDTH = _c(
     0.002, "1",
-    "design.md: sigmoid temperature of the rupture mask; small for reporting (0.2 % strain)")
+    "ASSUMPTION: sigmoid temperature of the rupture mask; small for reporting (0.2 % strain)")
 
 # seed 002 Table 1: lengths of the untensed ligaments
 LIG_REST_LENGTH_SEED002 = MappingProxyType({
@@ -99,11 +99,11 @@ LIG_REST_LENGTH_SEED002 = MappingProxyType({
     "PMCL": _c(0.065, "m", "seed 002 Table 1"),
 })
 
-# Lenhart 2015 knee frames, see assets/README.md
+# Lenhart 2015 knee frames, see mjxleg/model/data/README.md
 LENHART_KNEE_FROM_HIP = _c(
     0.37418, "m",
     "Lenhart et al. 2015 (J Biomech Eng 137:081008) via OpenSim-JAM lenhart2015.osim: femur_distal_r "
-    "origin 374.18 mm below the hip centre (shared/sources.md)")
+    "origin 374.18 mm below the hip centre (docs/references.md)")
 
 # --------------------------------------------------------------------------
 # Anthropometry
@@ -179,25 +179,25 @@ TIBIA_SECTIONS = MappingProxyType({"tibia_up": 0.20, "tibia_midup": 0.40, "tibia
 SECTION_SOURCE = ("seed 004 Fig. 4 names the sections; ASSUMPTION: their positions are at equal "
                   "intervals along each bone (the figure gives no coordinates)")
 
-# Flexural rigidity of the long bones (sources.md lists EI as unsourced).
+# Flexural rigidity of the long bones (the source list, docs/references.md, lists EI as unsourced).
 TIBIA_EI = _c(270.0, "N m^2",
               "ASSUMPTION: E = 17 GPa cortical bone (Reilly & Burstein 1975) x I ~ 1.6e-8 m^4 tibial mid-shaft")
 FEMUR_EI = _c(600.0, "N m^2",
               "ASSUMPTION: E = 17 GPa cortical bone (Reilly & Burstein 1975) x I ~ 3.5e-8 m^4 femoral mid-shaft")
-# Bone failure (shared/sources.md "Bone failure"): lateral-bending failure moments of PMHS long bones.
+# Bone failure (docs/references.md "Bone failure"): lateral-bending failure moments of PMHS long bones.
 TIBIA_FAILURE_MOMENT = _c(291.0, "N m", "Kerrigan et al. SAE 2003-01-0895: tibia lateral bending 291 +/- 69 N m")
 FEMUR_FAILURE_MOMENT = _c(382.0, "N m", "Kerrigan et al. SAE 2003-01-0895: femur lateral bending 382 +/- 103 N m")
 BONE_DAMPING_RATIO = _c(0.05, "1", "ASSUMPTION: 5 % of critical damping of each bending hinge")
 
 # Seed 000's fracturable joint (Sec. "Modelling fracturable joint", Figs. 2-3).  The force-duration
 # characteristic is Viano's (1977) femur criterion, F = 23.14 kN - 0.71 kN/ms * t for t < 20 ms, then
-# 8.9 kN (shared/sources.md "Bone failure", marked *verify*): a force F breaks the bone after acting
+# 8.9 kN (docs/references.md "Bone failure", marked *verify*): a force F breaks the bone after acting
 # T(F) = (F_instant - F) / slope, never below F_floor.  Seed 000 Fig. 3b's own curve is not given
 # in numbers.  The tibia curve is an ASSUMPTION: Viano's shape scaled by the tibia/femur
 # lateral-bending failure moments (Kerrigan et al. 2003: 291 / 382 = 0.76), to be calibrated.
-FEMUR_FRACTURE_FORCE_INSTANT = _c(23140.0, "N", "Viano 1977 femur criterion intercept 23.14 kN (sources.md)")
-FEMUR_FRACTURE_FORCE_FLOOR = _c(8900.0, "N", "Viano 1977 femur criterion: 8.9 kN for t >= 20 ms (sources.md)")
-FRACTURE_FORCE_SLOPE = _c(710.0e3, "N/s", "Viano 1977 femur criterion slope 0.71 kN/ms (sources.md)")
+FEMUR_FRACTURE_FORCE_INSTANT = _c(23140.0, "N", "Viano 1977 femur criterion intercept 23.14 kN (docs/references.md)")
+FEMUR_FRACTURE_FORCE_FLOOR = _c(8900.0, "N", "Viano 1977 femur criterion: 8.9 kN for t >= 20 ms (docs/references.md)")
+FRACTURE_FORCE_SLOPE = _c(710.0e3, "N/s", "Viano 1977 femur criterion slope 0.71 kN/ms (docs/references.md)")
 TIBIA_FRACTURE_FORCE_INSTANT = _c(
     17630.0, "N", "ASSUMPTION: Viano 1977 intercept x 291/382 (Kerrigan et al. 2003 tibia/femur moments)")
 TIBIA_FRACTURE_FORCE_FLOOR = _c(
@@ -232,7 +232,8 @@ BUTTOCK_SPHERE_RADIUS = _c(
     0.10, "m", "ASSUMPTION: the buttock mass as a uniform sphere of 100 mm radius at the hip centre (I = 0.4 m r^2)")
 TIBIAL_PLATEAU_Y_LENHART = _c(
     -0.0212, "m",
-    "derived from assets/knee_ligaments_lenhart2015.csv: height of the ACL tibial footprint centroid (which lies on "
+    "derived from mjxleg/model/data/knee_ligaments_lenhart2015.csv: height of the ACL tibial footprint centroid "
+    "(which lies on "
     "the plateau) in the Lenhart knee frame, unscaled")
 FOOT_HEEL_FRACTION = _c(0.20, "1", "ASSUMPTION: the heel lies 20 % of the foot length behind the ankle joint")
 FOOT_CONTACT_HALF_WIDTH = _c(0.035, "m", "ASSUMPTION: heel and forefoot contact points 35 mm medial and lateral")
@@ -252,7 +253,7 @@ FRICTION_VEL_EPS = _c(0.01, "m/s", "ASSUMPTION: regularisation speed of Coulomb 
 # --------------------------------------------------------------------------
 # Vehicle
 # --------------------------------------------------------------------------
-VEHICLE_MASS = _c(1400.0, "kg", "issue 2 / seed 004: 1400 kg vehicle")
+VEHICLE_MASS = _c(1400.0, "kg", "seed 004 (Ma et al. 2020): 1400 kg vehicle")
 IMPACT_SPEED = _c(40.0 / 3.6, "m/s", "seed 004 Sec. 2.3 and EEVC WG17: 40 km/h")
 CAR_LEG_FRICTION = _c(0.3, "1", "ASSUMPTION: car-front to leg friction commonly taken as 0.3")
 FRONTEND_DAMPING = _c(100.0, "N s/m", "ASSUMPTION: small viscous term on each front-end characteristic")
@@ -315,11 +316,11 @@ FRONTENDS = MappingProxyType({
 # Seed 000 validates its breakable-leg model against the leg-specimen tests of Bunketorp (1983) and
 # Aldman et al. (1985): a leg with part of the pelvis, knee extended, a concentrated body mass on top,
 # balanced upright and struck by a simulated car front (bumper, hood edge, hood top) at 31 km/h.
-# The rig is Scenario(setup="standing"); mjxleg.bunketorp builds its Params from the values below.
+# The rig is Scenario(setup="standing"); mjxleg.rigs.bunketorp builds its Params from the values below.
 # Curves are (penetration [m], force [N]) loading curves of the structure alone; the soft-tissue
-# layers are combined with them in series (mjxleg.bunketorp.series).  The bumper curves are start
+# layers are combined with them in series (mjxleg.rigs.bunketorp.series).  The bumper curves are start
 # values: their force scale is fitted by mjxleg.calibrate to seed 000 Table 3 (study bunketorp1983;
-# the fitted values are in assets/seed000_bunketorp_fit.csv), never tuned by hand.
+# the fitted values are in mjxleg/model/data/seed000_bunketorp_fit.csv), never tuned by hand.
 BUNKETORP_SPEED = _c(31.0 / 3.6, "m/s", "seed 000 Sec. 'Model set-up of car-pedestrian impact' and Tables 3-6: 31 km/h")
 BUNKETORP_BUMPER_HEIGHT_HIGH = _c(
     0.450, "m", "seed 000 Table 2: bumper level 450 mm (rigid-high, less rigid-high, soft-high)")
@@ -386,8 +387,9 @@ MAX_CONDYLE_PENETRATION = _c(
     0.025, "m", "definition: status 'penetration' beyond 25 mm (12.5 kN at 500 N/mm; seed 000 Table 5 peaks at 9.8 kN)")
 MAX_FRONTEND_PENETRATION = _c(0.25, "m", "definition: status 'penetration' beyond 250 mm into the front-end")
 ACCEL_CFC = 180  # SAE J211/1: channel frequency class for the tibia acceleration (legform practice, EEVC WG17)
-DEFAULT_TIMESTEP = _c(1e-4, "s", "issue 2: 1e-4 s or finer (stability checked in tests/test_model.py)")
-DEFAULT_DURATION = _c(0.050, "s", "issue 2 / seed 004: 50 ms of impact")
+DEFAULT_TIMESTEP = _c(1e-4, "s", "ASSUMPTION (project requirement): 1e-4 s or finer "
+                      "(stability checked in tests/test_model.py)")
+DEFAULT_DURATION = _c(0.050, "s", "seed 004 (Ma et al. 2020): 50 ms of impact")
 EXPLODE_SPEED = _c(200.0, "m/s", "definition: any body point faster than this marks the variant 'exploded'")
 
 
@@ -410,7 +412,7 @@ def table() -> list[tuple[str, float, str, str]]:
 
 
 # --------------------------------------------------------------------------
-# Full-body pedestrian (issue 5): upper body, hips, walking stance
+# Full-body pedestrian: upper body, hips, walking stance
 # --------------------------------------------------------------------------
 # de Leva 1996 Table 4 (male), fractions of body mass; the arms are lumped into the torso.
 UPPER_BODY_MASS_FRACTION = MappingProxyType({
@@ -458,7 +460,7 @@ BONNET_DAMPING = _c(1.0e3, "N s/m", "ASSUMPTION")
 BONNET_DEPTH = _c(0.15, "m", "definition: a point deeper than this under the bonnet top is not on the bonnet")
 
 # --------------------------------------------------------------------------
-# Kajzer shearing and bending rigs (issue 4, seed 002 Fig. 1)
+# Kajzer shearing and bending rigs (seed 002 Fig. 1)
 # --------------------------------------------------------------------------
 KAJZER_IMPACTOR_MASS = _c(6.25, "kg", "seed 002, Lower extremity model: impactor mass m = 6.25 kg")
 KAJZER_SPEEDS = (_c(20.0 / 3.6, "m/s", "seed 002 / Kajzer et al. 1999: 20 km/h"),
@@ -497,11 +499,11 @@ KAJZER_STANDARD_LEG_MASS = _c(
     "1996: 10.3368 + 3.1609 + 1.0001 kg)")
 
 # --------------------------------------------------------------------------
-# Regulation injury criteria of pedestrian legforms (issue 6, mjxleg.criteria)
+# Regulation injury criteria of pedestrian legforms (mjxleg.injury.criteria)
 # --------------------------------------------------------------------------
-# The limits were read in shared/sources.md "Legforms and criteria"; each names the regulation document
+# The limits were read in docs/references.md "Legforms and criteria"; each names the regulation document
 # it comes from.  Every limit applies to the peak value of its channel (a magnitude) over the test.
-_SOURCES_MD = "shared/sources.md 'Legforms and criteria'"
+_SOURCES_MD = "docs/references.md 'Legforms and criteria'"
 EEVC_KNEE_SHEAR_LIMIT = _c(
     0.006, "m", f"EEVC WG17 report 'Improved test methods to evaluate pedestrian protection afforded by passenger "
     f"cars' (1998, updated September 2002), legform to bumper: maximum dynamic knee shearing displacement "
@@ -543,15 +545,15 @@ EURONCAP_FLEXPLI_KNEE_POINTS = _c(
 
 
 # --------------------------------------------------------------------------
-# EEVC WG17 legform impactor (issue 6; mjxleg.legform)
+# EEVC WG17 legform impactor (mjxleg.rigs.legform)
 # --------------------------------------------------------------------------
-# Values marked *verify* in shared/sources.md are the EEVC WG17 report's (1998, updated 2002) as read there,
+# Values marked *verify* in docs/references.md are the EEVC WG17 report's (1998, updated 2002) as read there,
 # not yet checked against the report.  "recalled" marks a value of the EEVC WG17 report's legform specification
-# that is in no file of this project (shared/sources.md has only the masses, CoGs, inertias and corridors):
+# that is in no file of this project (docs/references.md has only the masses, CoGs, inertias and corridors):
 # the source string says ASSUMPTION and *verify* for each.
-_LEGFORM_MD = "shared/sources.md 'Legforms and criteria'"
+_LEGFORM_MD = "docs/references.md 'Legforms and criteria'"
 _EEVC_RECALLED = ("ASSUMPTION: EEVC WG17 report (1998, updated 2002) legform specification as recalled, not in "
-                  "shared/sources.md: *verify*")
+                  "docs/references.md: *verify*")
 LEGFORM_MASS = _c(13.4, "kg", f"EEVC WG17 legform total mass 13.4 kg ({_LEGFORM_MD})")
 LEGFORM_FEMUR_MASS = _c(8.6, "kg", f"EEVC WG17 legform femur mass 8.6 kg ({_LEGFORM_MD}, *verify*)")
 LEGFORM_TIBIA_MASS = _c(
@@ -574,20 +576,21 @@ LEGFORM_FEMUR_LENGTH = _c(0.432, "m", f"{_EEVC_RECALLED}: femur 432 mm from the 
 LEGFORM_TIBIA_LENGTH = _c(0.494, "m", f"{_EEVC_RECALLED}: tibia 494 mm from the knee centre to its bottom "
                           f"(926 mm overall)")
 LEGFORM_BONE_RADIUS = _c(0.035, "m", f"{_EEVC_RECALLED}: femur and tibia 70 mm in diameter")
-LEGFORM_FOAM_THICKNESS = _c(0.025, "m", "EEVC WG17 legform flesh: 25 mm Confor foam (CF-45), as quoted in issue 6; "
-                            "not in shared/sources.md: *verify*")
-LEGFORM_SKIN_THICKNESS = _c(0.006, "m", "EEVC WG17 legform skin: 6 mm neoprene, as quoted in issue 6; not in "
-                            "shared/sources.md: *verify*")
+LEGFORM_FOAM_THICKNESS = _c(0.025, "m", "EEVC WG17 legform flesh: 25 mm Confor foam (CF-45), as quoted in the "
+                            "study brief; "
+                            "not in docs/references.md: *verify*")
+LEGFORM_SKIN_THICKNESS = _c(0.006, "m", "EEVC WG17 legform skin: 6 mm neoprene, as quoted in the study brief; not in "
+                            "docs/references.md: *verify*")
 LEGFORM_GROUND_CLEARANCE = _c(
     0.025, "m", f"{_EEVC_RECALLED}: the bottom of the legform 25 mm above the ground reference level at first "
     f"contact (the legform flies freely; this only places the knee centre, 519 mm above the ground)")
 LEGFORM_ACCEL_OFFSET = _c(
     0.066, "m", f"{_EEVC_RECALLED}: the upper-tibia accelerometer 66 mm below the knee centre, on the non-impacted "
-    f"side, sensitive axis in the impact direction (as quoted in issue 6's brief)")
+    f"side, sensitive axis in the impact direction (as quoted in the study brief)")
 LEGFORM_SPEED = _c(40.0 / 3.6, "m/s", f"EEVC WG17 legform to bumper: 40 km/h ({_LEGFORM_MD})")
 
 _KNEE_CERT = ("ASSUMPTION: a certification-like characteristic, not fitted to the EEVC corridors (static knee "
-              "corridors are in no file of this project; the dynamic ones in shared/sources.md, bending 6.2-8.2 deg, "
+              "corridors are in no file of this project; the dynamic ones in docs/references.md, bending 6.2-8.2 deg, "
               "shear 3.5-6.0 mm, are not checked)")
 # Knee bending (moment-angle), odd in the angle: the TRL legform's bending element is a pair of deformable
 # steel 'ligaments' that yield; modelled as elastic with a steep rise to yield at ~3 deg, then a hardening
@@ -626,10 +629,10 @@ LEGFORM_CONTACT_BLEND = _c(
     "legform's flesh is continuous over the knee")
 
 # --------------------------------------------------------------------------
-# Study bumper_height (issue 6): legform against the human limb over bumper heights
+# Study bumper_height: legform against the human limb over bumper heights
 # --------------------------------------------------------------------------
 BUMPER_STUDY_HALF_UPPER_BODY_MASS = _c(
-    28.0, "kg", "issue 6: the isolated limb with 'about 28 kg (half the upper body) at the femoral head'")
+    28.0, "kg", "study brief: the isolated limb with 'about 28 kg (half the upper body) at the femoral head'")
 BUMPER_STUDY_CALIBRATED_BUTTOCK_MASS = _c(
     0.229, "kg", "the gradient-calibrated buttock mass of `mjxleg run buttock_mass` for Shape 1 on the default "
     "parameter set seed004_fullbody (README 'Buttock-mass study' table: 0.229 kg, Shape 1, cn50m; 12.8 kg on the "

@@ -84,10 +84,10 @@ RIG_PARAMS = ("lig_rupture_strain", "support_stiffness")
 
 def check_kajzer(duration: float = 0.012, x0=(0.10, 3.78e4), rel_step: float = 1e-4,
                  damage_width: float = 0.02) -> dict:
-    """The same check on the Kajzer bending rig at 40 km/h, medial impact (``mjxleg.kajzer``): the smooth
+    """The same check on the Kajzer bending rig at 40 km/h, medial impact (``mjxleg.rigs.kajzer``): the smooth
     PMCL rupture time and the trochanter support peak w.r.t. the rupture strain and the screw stiffness,
     the two quantities the study ``kajzer`` calibrates."""
-    from mjxleg import kajzer
+    from mjxleg.rigs import kajzer
 
     sc = _one_record(dict(setup="kajzer", impact_side="medial", duration=duration))
     base = jax.tree_util.tree_map(jnp.asarray, kajzer.rig_params("bending", 40.0)).replace(damage_width=damage_width)
@@ -99,7 +99,7 @@ FRACTURE_PARAMS = ("tibia_fracture_force_instant", "fracture_decay_time")
 
 
 def check_fracture(duration: float = 0.010, x0=(6000.0, 8e-3), rel_step: float = 1e-4, width: float = 5e-4) -> dict:
-    """The same check through a fracturing rollout (seed 000 force-duration criterion, ``mjxleg.fracture``):
+    """The same check through a fracturing rollout (seed 000 force-duration criterion, ``mjxleg.physics.fracture``):
     the isolated cn50m limb against Shape 1 at 40 km/h with a tibia floor force of 2 kN, so that the
     tibia fractures at about 5 ms; the smooth tibia-up moment peak and the smallest tibia alpha w.r.t.
     the force that breaks at once and the decay time Delta T.  ``width`` is the initiation-mask
@@ -127,4 +127,7 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
+    from mjxleg.entry import setup_process
+
+    setup_process()   # an entry point: the same caches as the mjxleg command
     sys.exit(main())

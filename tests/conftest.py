@@ -4,13 +4,15 @@ distinct scenarios small."""
 
 import gc
 import importlib
-import os
 
-os.environ.setdefault("MJXLEG_CACHE_DIR", os.path.join(os.path.expanduser("~"), ".cache", "mjxleg", "jax"))
+import pytest
 
-import pytest  # noqa: E402
+import mjxleg
+from mjxleg.entry import setup_process
 
-import mjxleg  # noqa: E402
+# The test run is an entry point, as the mjxleg command is: the headless GL backend, the persistent caches
+# (importing mjxleg does neither).
+setup_process()
 
 # The short scenario the MJX-vs-C, sweep and recompile tests share: 20 ms, every step recorded.
 SHORT = mjxleg.Scenario(anthropometry="us50m", setup="isolated", frontend="shape1", duration=0.020,
@@ -31,7 +33,7 @@ def _free_compiled_executables():
     while loading one more executable from the persistent cache (seen in CI at test_sweep, 99 %).
     """
     yield
-    importlib.import_module("mjxleg.calibrate").clear_cache()
+    importlib.import_module("mjxleg.calibration").clear_cache()
     import jax
 
     jax.clear_caches()

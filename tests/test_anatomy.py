@@ -1,4 +1,4 @@
-"""``mjxleg.anatomy``: frame mapping, seed-002 ligament lengths and anatomical sides."""
+"""``mjxleg.model.anatomy``: frame mapping, seed-002 ligament lengths and anatomical sides."""
 
 from __future__ import annotations
 
@@ -8,8 +8,9 @@ import re
 import numpy as np
 import pytest
 
-from mjxleg import anatomy as A
 from mjxleg import constants as C
+from mjxleg.model import anatomy as A
+from mjxleg.model import data
 
 LENGTH_ATOL = 1e-9     # m, initial ligament lengths (double precision)
 SCALE_RTOL = 1e-12     # relative, scaled published slack lengths
@@ -148,7 +149,7 @@ BUNDLE_COUNT = {"ACL": 12, "PCL": 10, "LCL": 4, "AMCL": 6, "PMCL": 5, "CAP1": 1,
 
 
 def _csv_rows():
-    with open(A.ASSET_DIR / A.LENHART_CSV, newline="") as f:
+    with open(data.path(A.LENHART_CSV), newline="") as f:
         return list(csv.DictReader(f))
 
 

@@ -11,8 +11,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from mjxleg import bench, rollout
+from mjxleg import bench
 from mjxleg import constants as C
+from mjxleg.physics import knee
 
 
 @pytest.fixture(scope="module")
@@ -39,7 +40,7 @@ def test_native_model_is_our_model_with_springs_and_contacts(native):
     np.testing.assert_allclose(m.tendon_stiffness, np.asarray(lm.ligaments.stiffness) / rest, rtol=1e-12)
     limb = lm.limbs[0]
     np.testing.assert_allclose(m.jnt_stiffness[m.dof_jntid[limb.bend_dof]], limb.bend_stiffness)
-    np.testing.assert_allclose(m.jnt_stiffness[m.dof_jntid[limb.knee_dof]], rollout.KNEE_SOFT_TISSUE_K)
+    np.testing.assert_allclose(m.jnt_stiffness[m.dof_jntid[limb.knee_dof]], knee.KNEE_SOFT_TISSUE_K)
     np.testing.assert_allclose(m.dof_damping[limb.ankle_dof], float(C.ANKLE_DAMPING))
 
 

@@ -1,10 +1,10 @@
-"""Study ``bumper_height`` (issue 6): the quick run's table and plots, the simplified bumper, the criteria columns.
+"""Study ``bumper_height``: the quick run's table and plots, the simplified bumper, the criteria columns.
 
 References and tolerances (each test names its own):
-- the quick study: exactly the issue's columns (then ours), one row per (model, variant, offset), each model's
+- the quick study: exactly the study's columns (then ours), one row per (model, variant, offset), each model's
   bumper at its knee height + offset (1e-3 mm, float32 heights), the plots written;
 - the simplified bumper: the BLE and the lower stiffener carry no force in any case (exactly 0 kN);
-- the regulation columns: mjxleg.criteria applied to the row's own peaks (exact);
+- the regulation columns: mjxleg.injury.criteria applied to the row's own peaks (exact);
 - bad input: ParamError naming the field.
 """
 
@@ -13,8 +13,8 @@ import pandas as pd
 import pytest
 
 from mjxleg import constants as C
-from mjxleg import criteria
 from mjxleg.errors import ParamError
+from mjxleg.injury import criteria
 from mjxleg.studies import bumper_height as study
 
 ISSUE_COLUMNS = ["model", "variant", "bumper_offset_mm", "peak_shear_mm", "peak_bending_deg", "peak_tibia_accel_g",
@@ -29,7 +29,7 @@ def quick(tmp_path_factory):
 
 
 def test_quick_study_table_and_plots(quick):
-    """The issue's columns are all there, in its order; one row per quick case; each bumper sits at its model's knee
+    """The study's columns are all there, in its order; one row per quick case; each bumper sits at its model's knee
     height + offset (1e-3 mm); the plots exist (size > 0)."""
     out, summary = quick
     df = pd.read_csv(out / "summary.csv")

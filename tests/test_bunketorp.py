@@ -1,4 +1,4 @@
-"""The Bunketorp car-front rig of seed 000 (``mjxleg.bunketorp``) and the study ``bunketorp1983``.
+"""The Bunketorp car-front rig of seed 000 (``mjxleg.rigs.bunketorp``) and the study ``bunketorp1983``.
 
 References and tolerances (each test names its own):
 - the transcription of seed 000 Tables 2-6: the seed's printed numbers, exact (1e-12);
@@ -18,17 +18,18 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from mjxleg import bunketorp as B
 from mjxleg import constants as C
-from mjxleg import forces as F
 from mjxleg.errors import ParamError
+from mjxleg.model import data
+from mjxleg.physics import forces as F
+from mjxleg.rigs import bunketorp as B
 from mjxleg.studies import bunketorp1983 as study
 
 EXACT = 1e-12
 F32_REL = 1e-5
 F32_ABS = 1e-7     # a length in m stored as a float32 Params leaf
 ORDER = ["rigid-high", "less-rigid-high", "soft-high", "less-rigid-lower"]
-# the columns the issue asks for, in its order
+# the columns the study specifies, in its order
 REQUIRED = ["configuration", "peak_force_kN", "peak_force_test_kN", "peak_accel_g", "peak_accel_test_g",
             "condyle_medial_force_kN", "condyle_lateral_force_kN", "mcl_strain_pct", "acl_strain_pct",
             "pcl_strain_pct", "mcl_ais", "acl_ais", "pcl_ais", "tibia_fractured", "fracture_time_ms"]
@@ -182,7 +183,7 @@ def test_rig_characteristics():
     """Every part curve of every configuration has CURVE_POINTS points (they batch); heights are seed 000 Table 2's
     (float32 leaves, 1e-7 m); the bumper + 10 mm leg layer and hood edge + 30 mm thigh layer are softer than either
     part alone (series); the rig has no lower stiffener (zero force). Reference: seed 000 Fig. 6 and its text; the
-    shared-length rule of rollout._frontend_geometry."""
+    shared-length rule of loads._frontend_geometry."""
     tissue = B.leg_tissue_curve()
     assert tissue[1, 1] == pytest.approx(float(C.BUNKETORP_LEG_TISSUE_STIFFNESS) * 0.010, rel=EXACT)
     for name in ORDER:
@@ -235,7 +236,7 @@ def _fake_rows(**extra) -> pd.DataFrame:
 
 
 def test_summary_ais_and_missing_fracture_columns():
-    """Ligament AIS from seed 000 Table 1 (mjxleg.metrics.ligament_ais): < 12 % -> 1, 12-15 % -> 2, 15-20 % -> 3,
+    """Ligament AIS from seed 000 Table 1 (mjxleg.injury.metrics.ligament_ais): < 12 % -> 1, 12-15 % -> 2, 15-20 % -> 3,
     >= 20 % -> 3; without the rollout's fracture columns no tibia fractures (False, NaN). Exact."""
     s = study._summary(_fake_rows(), {"rigid": {B.FORCE_SCALE: 0.5}}, study._roles(False, True))
     assert list(s.columns) == study.COLUMNS
@@ -298,10 +299,10 @@ def test_fitted_characteristics_record(tmp_path):
 
 
 def test_recorded_fit_meets_table3():
-    """The recorded fit (assets/seed000_bunketorp_fit.csv, written by the full study) reached every Table-3 test
-    mean within the issue's 10 % in its calibration rollouts (its model_peak_force_kN against target_peak_force_kN,
+    """The recorded fit (mjxleg/model/data/seed000_bunketorp_fit.csv, written by the full study) reached every
+    Table-3 test mean within 10 % in its calibration rollouts (its model_peak_force_kN against target_peak_force_kN,
     one value per fitted configuration), and the less-rigid bumper was fitted to both of its configurations."""
-    df = pd.read_csv(B.ASSET_DIR / B.FIT_FILE, comment="#").set_index("bumper_type")
+    df = pd.read_csv(data.path(B.FIT_FILE), comment="#").set_index("bumper_type")
     for t in B.BUMPER_TYPES:
         model = np.array(str(df.loc[t, "model_peak_force_kN"]).split(), float)
         target = np.array(str(df.loc[t, "target_peak_force_kN"]).split(), float)
@@ -356,7 +357,7 @@ def test_bad_input_names_the_field(call, field):
 # the quick study (one compiled rollout of the four configurations, 10 ms)
 # ----------------------------------------------------------------------------------------------
 def test_quick_study_writes_the_summary(tmp_path):
-    """``mjxleg run bunketorp1983 --quick``: summary.csv has exactly the required columns (the issue's list, in its
+    """``mjxleg run bunketorp1983 --quick``: summary.csv has exactly the required columns (the study's list, in its
     order), then the seed's published values and our extras; one row per configuration of Table 2; the published
     numbers beside ours are Tables 3-5's (exact); the fracture columns come from the rollout's fracturable joints
     (its tibia_min_alpha is in rows.csv) and a fracture time is given exactly when the tibia fractured; the plots

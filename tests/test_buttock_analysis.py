@@ -1,4 +1,4 @@
-"""mjxleg.buttock on hand-made tables with hand-computed answers (seed 004 Eq. (1) relative errors).
+"""mjxleg.rigs.buttock on hand-made tables with hand-computed answers (seed 004 Eq. (1) relative errors).
 
 Reference values are worked out by hand in the comments; float tolerance 1e-12 (absolute) unless a
 test says otherwise.
@@ -10,7 +10,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from mjxleg import buttock, published
+from mjxleg.model import published
+from mjxleg.rigs import buttock
 
 TOL = 1e-12
 

@@ -1,4 +1,4 @@
-"""The buttock-mass study's plan (issue 5): shapes as Params rows of one compiled scenario.
+"""The buttock-mass study's plan: shapes as Params rows of one compiled scenario.
 
 The study itself runs for tens of minutes (``mjxleg run buttock_mass``); its numbers are in the
 README. These tests check its plan without simulating: every shape's front-end heights come from
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from mjxleg import constants as C
-from mjxleg import params as P
+from mjxleg.model import params as P
 from mjxleg.studies import STUDIES
 from mjxleg.studies import buttock_mass as bm
 
@@ -55,7 +55,7 @@ def test_seed004_comparison_puts_published_values_beside_ours():
     """Reference: seed 004 Tables A1/A2 (assets CSV); ours = 2 x published, so every ratio is 2 exactly."""
     import pandas as pd
 
-    from mjxleg import published
+    from mjxleg.model import published
     tab = published.seed004_tables()
     full = tab[tab["model"] == "full"][["shape", *bm.METRICS]].copy()
     full[bm.METRICS] *= 2.0

@@ -1,22 +1,75 @@
-"""The persistent compilation cache writes entries atomically (mjxleg._atomic_cache_writes).
+"""The persistent caches: turned on only by ``enable_caches``, bounded, shown and cleared by ``mjxleg cache``.
 
-Reference: the contract of jax's LRUCache (get returns the bytes put; an existing key is kept) and of an
-atomic write (no temporary file is left, a reader never sees a partial entry). Exact.
+References: JAX's documented cache settings (``jax_compilation_cache_dir``, ``jax_compilation_cache_max_size``
+in bytes) and the eviction contract of ``tracecache._evict`` (least recently used first, until the
+folder holds at most the budget).  Exact.
 """
 
+import json
 import os
+import subprocess
+import sys
 
-from jax._src import lru_cache
+import pytest
 
-import mjxleg  # noqa: F401  (installs the atomic put)
+from mjxleg import cli
+from mjxleg.rollout import tracecache
 
 
-def test_put_is_atomic_and_keeps_the_lru_contract(tmp_path):
-    assert getattr(lru_cache.LRUCache.put, "_mjxleg_atomic", False)
-    c = lru_cache.LRUCache(str(tmp_path), max_size=-1)
-    c.put("k1", b"abc" * 1000)
-    assert c.get("k1") == b"abc" * 1000
-    c.put("k1", b"other")                      # an existing entry is kept, as jax does
-    assert c.get("k1") == b"abc" * 1000
-    assert sorted(os.listdir(tmp_path)) == ["k1-cache"]   # no temporary file left behind
-    assert c.get("absent") is None
+def _child(code: str, env: dict | None = None) -> dict:
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                       env={**os.environ, **(env or {})})
+    assert p.returncode == 0, p.stderr
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def test_enable_caches_sets_a_bounded_cache(tmp_path):
+    out = _child(f"""
+import json, jax, mjxleg
+before = jax.config.jax_compilation_cache_dir
+path = mjxleg.enable_caches({str(tmp_path / 'c')!r}, max_mb=8)
+print(json.dumps(dict(before=before, path=str(path), dir=jax.config.jax_compilation_cache_dir,
+                      max=jax.config.jax_compilation_cache_max_size, export=tracecache_dir)))
+""".replace("tracecache_dir", "str(mjxleg.rollout.tracecache.directory())"))
+    assert out["before"] is None
+    assert out["path"] == out["dir"] == str(tmp_path / "c")
+    assert out["max"] == 8 * 2**20
+    assert out["export"] == str(tmp_path / "c" / tracecache.SUBDIR)
+    assert (tmp_path / "c").is_dir()
+
+
+def test_off_leaves_the_caches_off():
+    out = _child("import json, jax, mjxleg; p = mjxleg.enable_caches('off'); "
+                 "print(json.dumps([p, jax.config.jax_compilation_cache_dir]))")
+    assert out == [None, None]
+
+
+def test_bad_size_is_a_clear_error(tmp_path):
+    with pytest.raises(ValueError, match="max_mb .* must be > 0 MB"):
+        tracecache.enable_caches(tmp_path, max_mb=0)
+
+
+def test_eviction_drops_the_least_recently_used_exports(tmp_path):
+    sizes = {"a": 400, "b": 300, "c": 200, "d": 100}       # a is the oldest, d the newest
+    for i, (name, size) in enumerate(sizes.items()):
+        f = tmp_path / f"rollout-{name}{tracecache.SUFFIX}"
+        f.write_bytes(b"x" * size)
+        os.utime(f, (1000.0 + i, 1000.0 + i))
+    (tmp_path / "other.txt").write_bytes(b"y" * 5000)       # not an export: never touched
+    tracecache._evict(tmp_path, keep_bytes=350)
+    left = sorted(p.name for p in tmp_path.iterdir())
+    assert left == ["other.txt", f"rollout-c{tracecache.SUFFIX}", f"rollout-d{tracecache.SUFFIX}"]
+
+
+def test_cache_command_prints_and_clears(tmp_path, monkeypatch, capsys):
+    root = tmp_path / "cache"
+    (root / tracecache.SUBDIR).mkdir(parents=True)
+    (root / "k1-cache").write_bytes(b"x" * 2**20)
+    (root / tracecache.SUBDIR / f"rollout-1{tracecache.SUFFIX}").write_bytes(b"x" * 2**19)
+    monkeypatch.setenv(tracecache.CACHE_DIR_ENV, str(root))
+    assert cli.main(["cache"]) == 0
+    assert f"{root}: 2 files, 1.5 MB" in capsys.readouterr().out
+    assert cli.main(["cache", "--clear"]) == 0
+    assert "cleared" in capsys.readouterr().out and not root.exists()
+    assert cli.main(["cache"]) == 0
+    assert f"{root}: 0 files, 0.0 MB" in capsys.readouterr().out

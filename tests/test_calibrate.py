@@ -6,7 +6,7 @@ stiffness scale 1.3); its smooth peaks of the 10 seed-004 metrics (femur-up/mid/
 tibia-up/midup/midlow/low moments, MCL/ACL/PCL elongations: ``soft_<key>`` of
 ``rollout.finalize``) are the reference.  Calibration starts from ``STARTS`` (two points on either
 side of the truth, in one compiled run) and must recover both values within ``RECOVERY_TOL``
-(issue 5 acceptance: 2 %).  It uses the damped Gauss-Newton recipe (``loss="mse_rel"``,
+(tolerance 2 %).  It uses the damped Gauss-Newton recipe (``loss="mse_rel"``,
 ``GAUSS_NEWTON_OPTIMIZER``, ``gauss_newton=GAUSS_NEWTON_DAMPING``): the two parameters are
 correlated (both raise the femur moments; the elasticities d ln m / d ln x of the 10 metrics have
 singular values 4.5 and 0.13), and plain adam on the gradient (lr 0.1, cosine decay) recovered only
@@ -20,8 +20,7 @@ import numpy as np
 import pytest
 
 import mjxleg
-from mjxleg import published, results
-from mjxleg.calibrate import (
+from mjxleg.calibration import (
     GAUSS_NEWTON_DAMPING,
     GAUSS_NEWTON_OPTIMIZER,
     TRACE_COUNT,
@@ -30,7 +29,9 @@ from mjxleg.calibrate import (
     loss_and_grad,
 )
 from mjxleg.errors import ParamError
-from mjxleg.published import SEED004_METRICS
+from mjxleg.model import published
+from mjxleg.model.published import SEED004_METRICS
+from mjxleg.sweeps import results
 
 DURATION = 0.02     # s (200 steps at 1e-4 s): buttock mass and ligament stiffness both move these peaks
 SCENARIO = mjxleg.Scenario(anthropometry="cn50m", setup="isolated", frontend="shape1", duration=DURATION)
@@ -39,7 +40,7 @@ TRUTH = np.array([3.0, 1.3])                 # kg, -
 STARTS = np.array([[1.0, 1.0], [6.0, 1.6]])  # two starts, one on each side of the truth
 STEPS = 12
 RECIPE = dict(loss="mse_rel", optimizer=GAUSS_NEWTON_OPTIMIZER, gauss_newton=GAUSS_NEWTON_DAMPING)
-RECOVERY_TOL = 0.02  # issue 5: recovered within 2 % of the truth, from every start
+RECOVERY_TOL = 0.02  # recovered within 2 % of the truth, from every start
 _COLUMN_KEY = {col: key for key, (col, _) in results.METRIC_COLUMNS.items()}
 METRICS = tuple(f"soft_{_COLUMN_KEY[c]}" for c in SEED004_METRICS)
 
@@ -176,7 +177,7 @@ def test_bad_input_raises_param_error(kwargs, match):
 
 def test_reference_in_edge_units_matches_si():
     """A published-table row (edge units, seed 004 Table A1) converts with the METRIC_COLUMNS factors."""
-    from mjxleg.calibrate import _resolve_reference
+    from mjxleg.calibration.resolve import _resolve_reference
 
     row = published.seed004_tables().iloc[0]
     ref = _resolve_reference(SCENARIO, row, list(SEED004_METRICS))

@@ -17,9 +17,10 @@ import numpy as np
 import pytest
 
 import mjxleg
-from mjxleg import params as P
-from mjxleg import results, rollout
-from mjxleg.calibrate import GAUSS_NEWTON_DAMPING, GAUSS_NEWTON_OPTIMIZER, calibrate, loss_and_grad
+from mjxleg import rollout
+from mjxleg.calibration import GAUSS_NEWTON_DAMPING, GAUSS_NEWTON_OPTIMIZER, calibrate, loss_and_grad
+from mjxleg.model import params as P
+from mjxleg.sweeps import results
 
 DURATION = 0.008    # s: the bumper force peaks inside it at both speeds
 SCENARIO = mjxleg.Scenario(anthropometry="cn50m", setup="isolated", frontend="shape1", duration=DURATION)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from mjxleg import metrics as M
+from mjxleg.injury import metrics as M
 
 RTOL = 1e-4        # float32 JAX against float64 scipy
 ATOL = 1e-4

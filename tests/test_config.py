@@ -11,9 +11,9 @@ import pytest
 
 import mjxleg
 import mjxleg.cli
-from mjxleg import config as cfglib
 from mjxleg import rollout
-from mjxleg.config import ConfigError
+from mjxleg.sweeps import config as cfglib
+from mjxleg.sweeps.config import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = sorted((ROOT / "studies" / "configs").glob("*.toml"))
@@ -161,7 +161,7 @@ def test_sweep_config_validates_before_writing(tmp_path):
     path.write_text(edit(12, "chunk_size = 0"))
     out = tmp_path / "out"
     with pytest.raises(ConfigError, match="chunk_size"):
-        mjxleg.api.sweep_config(path, out)
+        mjxleg.sweeps.runner.sweep_config(path, out)
     assert not out.exists()
 
 

@@ -1,7 +1,7 @@
-"""``mjxleg.criteria``: regulation legform criteria at, just below and just above each threshold.
+"""``mjxleg.injury.criteria``: regulation legform criteria at, just below and just above each threshold.
 
 References: the limits of ``mjxleg.constants`` (EEVC WG17 report 1998/2002, UN R127, Euro NCAP
-Flex-PLI protocol, via shared/sources.md).  "Just below/above" is a relative step ``STEP`` from
+Flex-PLI protocol, via docs/references.md).  "Just below/above" is a relative step ``STEP`` from
 the limit; sliding-scale points are compared to hand-computed values to ``EXACT``.
 """
 
@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from mjxleg import constants as C
-from mjxleg import criteria as K
 from mjxleg.errors import ParamError
+from mjxleg.injury import criteria as K
 
 STEP = 1e-6    # relative distance of "just below" / "just above" from a limit (>> LIMIT_RTOL)
 EXACT = 1e-12  # points computed by hand (double precision)
@@ -26,7 +26,7 @@ TIBIA, MCL, CRU = (float(C.R127_FLEXPLI_TIBIA_MOMENT_LIMIT), float(C.R127_FLEXPL
 
 
 def test_limits_are_the_published_numbers():
-    """shared/sources.md 'Legforms and criteria', converted to SI by hand; exact to 1e-12."""
+    """docs/references.md 'Legforms and criteria', converted to SI by hand; exact to 1e-12."""
     assert SHEAR == pytest.approx(6e-3, abs=EXACT)
     assert BEND == pytest.approx(15 * math.pi / 180, abs=EXACT)
     assert ACC == pytest.approx(150 * 9.80665, abs=1e-9)

@@ -10,8 +10,8 @@ import numpy as np
 import pandas as pd
 
 import mjxleg
-from mjxleg import api, distributed, results
-from mjxleg.config import load_config
+from mjxleg.sweeps import distributed, results, runner
+from mjxleg.sweeps.config import load_config
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "studies" / "configs" / "smoke.toml"   # 12 variants, 3 chunks of 4, 5 ms
@@ -36,14 +36,14 @@ def test_local_cluster_equals_in_process(tmp_path):
     poisoned.loc[NAN_VARIANT, "lig_damping"] = np.nan
     kw = dict(chunk_size=cfg.chunk_size, base=cfg.base_params(), progress=False, _unvalidated=True)
 
-    local = api.sweep_config(cfg, tmp_path / "local", progress=False)
-    local_nan = api.sweep(cfg.scenario, poisoned, out_dir=tmp_path / "local_nan", **kw)
+    local = runner.sweep_config(cfg, tmp_path / "local", progress=False)
+    local_nan = runner.sweep(cfg.scenario, poisoned, out_dir=tmp_path / "local_nan", **kw)
 
     with distributed.client_for(workers=2) as client:
         nthreads = client.nthreads()
         assert len(nthreads) == 2 and set(nthreads.values()) == {1}
-        remote = api.sweep_config(cfg, tmp_path / "dask", client=client, progress=False)
-        remote_nan = api.sweep(cfg.scenario, poisoned, out_dir=tmp_path / "dask_nan", client=client, **kw)
+        remote = runner.sweep_config(cfg, tmp_path / "dask", client=client, progress=False)
+        remote_nan = runner.sweep(cfg.scenario, poisoned, out_dir=tmp_path / "dask_nan", client=client, **kw)
         traces = distributed.worker_trace_counts(client)
         programs = distributed.worker_program_counts(client)
     # 6 chunks over 2 workers: each worker traced (compiled) the rollout at most once; a worker

@@ -1,4 +1,4 @@
-"""The fast engine (``mjxleg.dynamics``, ``Scenario(engine="tree")``) against MJX on the same model.
+"""The fast engine (``mjxleg.physics.dynamics``, ``Scenario(engine="tree")``) against MJX on the same model.
 
 Reference: MJX's ``fwd_position`` + ``fwd_velocity`` + ``fwd_acceleration`` + ``euler`` (the
 ``engine="mjx"`` path of ``rollout.physics_step``), at a perturbed state with non-zero velocities
@@ -18,9 +18,10 @@ import numpy as np
 import pytest
 from mujoco import mjx
 
-from mjxleg import dynamics, rollout
+from mjxleg import rollout
 from mjxleg.errors import ParamError
-from mjxleg.scenario import Scenario
+from mjxleg.model.scenario import Scenario
+from mjxleg.physics import dynamics
 
 POS_ATOL = 1e-5
 REL_VEL = 1e-4

@@ -1,4 +1,4 @@
-"""Force laws of ``mjxleg.forces`` against hand-computed cases.
+"""Force laws of ``mjxleg.physics.forces`` against hand-computed cases.
 
 Every expected number is written out, with its arithmetic in a comment.  JAX computes in
 float32 by default, so the tolerances below allow a few tens of ulp.
@@ -12,7 +12,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from mjxleg import forces as F
+from mjxleg.physics import forces as F
 
 RTOL = 1e-5          # relative tolerance on forces / moments (float32: ~100 ulp)
 ATOL = 1e-4          # absolute tolerance for values that should be (near) zero, N
@@ -411,7 +411,7 @@ def test_closest_point_ignores_y_and_handles_degenerate_segment():
 def test_part_penetration_cylinder_in_front_slab_behind():
     """forces.part_penetration by hand (radii sum 0.1 m): in front of the axis the cylinder (radius - |sep|,
     along sep); behind it a slab (radius - |sep_z| + |sep_x|, pushed +x); equal at sep_x = 0 (exact)."""
-    from mjxleg.forces import part_penetration
+    from mjxleg.physics.forces import part_penetration
 
     sep = jnp.array([[0.06, 0.08], [0.0, 0.03], [-0.05, 0.03], [-0.2, 0.0]])
     pen, n = part_penetration(sep, jnp.asarray(0.1))

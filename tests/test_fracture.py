@@ -1,4 +1,4 @@
-"""Seed 000's fracturable joint (``mjxleg.fracture``) and the AIS mapping (``metrics.ligament_ais``).
+"""Seed 000's fracturable joint (``mjxleg.physics.fracture``) and the AIS mapping (``metrics.ligament_ais``).
 
 References: hand-computed load histories on Viano's force-duration line (constants.py: F = 23.14 kN
 - 0.71 kN/ms t above the floor), the seed's linear stiffness decay over Delta T (Fig. 2b), and seed
@@ -13,8 +13,9 @@ import pytest
 
 import mjxleg
 from mjxleg import constants as C
-from mjxleg import fracture, metrics
 from mjxleg.errors import ParamError
+from mjxleg.injury import metrics
+from mjxleg.physics import fracture
 
 DT = 1e-4
 FEMUR, TIBIA = 1, 4  # femur_mid and tibia_midup (model.SECTIONS order)
@@ -116,7 +117,7 @@ def test_bad_fracture_settings():
     with pytest.raises(ParamError, match="fracture must be one of"):
         mjxleg.Scenario(fracture="brittle")
     with pytest.raises(ParamError, match="fracture_decay_time"):
-        mjxleg.params.make_params({"fracture_decay_time": -1.0})
+        mjxleg.model.params.make_params({"fracture_decay_time": -1.0})
 
 
 @pytest.mark.parametrize("strain, ais", [(0.0, 1), (0.1199, 1), (0.12, 2), (0.15, 2), (0.1501, 3), (0.1999, 3),

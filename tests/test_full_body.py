@@ -1,4 +1,4 @@
-"""The full-body pedestrian (issue 5): its anthropometry, its mirrored second leg, MJX against
+"""The full-body pedestrian: its anthropometry, its mirrored second leg, MJX against
 MuJoCo C, and a sane impact.
 
 References: de Leva 1996 Table 4 (masses), MuJoCo C (``reference.simulate_c``) on the same MJCF
@@ -11,7 +11,9 @@ import pytest
 
 import mjxleg
 from mjxleg import constants as C
-from mjxleg import model, reference, rollout
+from mjxleg import rollout
+from mjxleg.model import build as model
+from mjxleg.rollout import reference
 
 MASS_RTOL = 1e-6        # total mass against the anthropometry's body mass (MJCF written to 6 digits)
 MIRROR_ATOL = 1e-6      # m: right-leg ligament lengths against the left leg's at t = 0

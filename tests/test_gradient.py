@@ -14,7 +14,7 @@ import sys
 
 import numpy as np
 
-REL_TOL = 0.05      # issue 2: relative error <= 5 %
+REL_TOL = 0.05      # the gradient tolerance: relative error <= 5 %
 DURATION = 0.015    # s; the same check over the full 50 ms gave a max relative error of 0.24 %
 
 

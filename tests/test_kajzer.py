@@ -1,4 +1,4 @@
-"""Kajzer shearing and bending rigs (issue 4, seed 002).
+"""Kajzer shearing and bending rigs (seed 002).
 
 References and tolerances:
 - marker formulas: seed 002 Eqs. (1)-(2) on hand-made rigid-body kinematics, 1e-6 m / 1e-6 rad;
@@ -19,9 +19,11 @@ import pandas as pd
 import pytest
 
 from mjxleg import constants as C
-from mjxleg import kajzer, model, published
-from mjxleg import metrics as M
 from mjxleg.errors import ParamError
+from mjxleg.injury import metrics as M
+from mjxleg.model import build as model
+from mjxleg.model import published
+from mjxleg.rigs import kajzer
 from mjxleg.studies import kajzer as study
 
 G = float(C.KAJZER_MARKER_G)
@@ -110,7 +112,7 @@ def test_rig_params_and_errors():
         kajzer.rig_params("shearing", 400.0)
     with pytest.raises(ParamError, match="impact_side"):
         kajzer.scenario("front")
-    from mjxleg.scenario import Scenario
+    from mjxleg.model.scenario import Scenario
     with pytest.raises(ParamError, match="only for setup 'kajzer'"):
         Scenario(record=("rig_shear",))
 
@@ -162,7 +164,7 @@ def test_quick_study_writes_table_and_plots(quick_study):
 
 def test_bending_plate_slides_and_shearing_ground_does_not(quick_study):
     """Boundary conditions in the rollout: the plate under the foot moves only in the bending rig."""
-    from mjxleg import results
+    from mjxleg.sweeps import results
 
     out, df = quick_study
     h = results.load_histories(out / "sweep_lateral_seed002", channels="plate_x")

@@ -1,11 +1,11 @@
-"""``mjxleg.knee_geometry`` and the study ``knee_criteria`` (issue 6).
+"""``mjxleg.rigs.knee_geometry`` and the study ``knee_criteria``.
 
 References and tolerances:
 - imposed motion and strain: hand-computed lengths of hand-made ligaments (pure shear, pure bending
   about the stated rotation centre), ``EXACT`` (1e-12 m / 1e-12 strain);
 - rotation centres: the condyle spheres of ``model.build`` (the centre lies one condyle radius below
   each sphere centre), 1e-12 m;
-- reduced pose: the model's own knee transform ``rollout.knee_pose`` (jax, float32) without flexion
+- reduced pose: the model's own knee transform ``knee.knee_pose`` (jax, float32) without flexion
   and axial rotation, ``FLOAT32_TOL`` (1e-8 m);
 - crossing search: roots of hand-made monotone functions to ``ROOT_TOL`` (1e-9), and the closed form
   ``critical_shear_exact`` on the real knee to ``ROOT_TOL`` m;
@@ -21,14 +21,16 @@ import pandas as pd
 import pytest
 
 from mjxleg import constants as C
-from mjxleg import knee_geometry as G
-from mjxleg import model, rollout, studies
+from mjxleg import studies
 from mjxleg.errors import ParamError
+from mjxleg.model import build as model
+from mjxleg.physics import knee
+from mjxleg.rigs import knee_geometry as G
 from mjxleg.studies import knee_criteria as study
 
 EXACT = 1e-12
 ROOT_TOL = 1e-9
-FLOAT32_TOL = 1e-8  # m: rollout.knee_pose computes in jax float32 (~6e-8 relative of ~50 mm)
+FLOAT32_TOL = 1e-8  # m: knee.knee_pose computes in jax float32 (~6e-8 relative of ~50 mm)
 LAT = np.array([-0.025, 0.0, -0.024])   # hand-made rotation centres (m), x medial
 MED = np.array([0.025, 0.0, -0.024])
 
@@ -126,12 +128,12 @@ def test_sign_conventions_on_the_real_knee():
 
 
 def test_reduced_pose_reproduces_the_model_knee_transform():
-    """For knee DOFs without flexion/axial rotation, t + R_y(q3) p (rollout.knee_pose) equals
+    """For knee DOFs without flexion/axial rotation, t + R_y(q3) p (knee.knee_pose) equals
     tibia_points(p, shear, bending, compression) with the reduced pose, valgus and varus; 1e-8 m (float32)."""
     kg = G.knee_geometry()
     for q3 in (0.15, -0.1):
         q = np.array([0.004, 0.001, -0.002, q3, 0.0, 0.0])
-        t, R = rollout.knee_pose(q)
+        t, R = knee.knee_pose(q)
         want = np.asarray(t) + kg.tibia @ np.asarray(R).T
         pose = G.reduced_pose(q, kg)
         got = G.tibia_points(kg.tibia, pose["shear"], pose["bending"], pose["compression"], kg.lateral_centre,
@@ -192,9 +194,9 @@ def test_bad_input_raises_param_error_naming_the_field():
 
 
 def test_quick_study_writes_curves_and_plot(tmp_path):
-    """``knee_criteria`` quick: curves.csv with exactly the issue-6 columns, every shear within +/-30 mm,
+    """``knee_criteria`` quick: curves.csv with exactly the study's columns, every shear within +/-30 mm,
     crossings for ACL, PCL, LCL and MCL; summary.csv/parquet and the plot; registered in STUDIES."""
-    assert "knee_criteria" in studies.STUDIES and studies.MODULES["knee_criteria"] is study
+    assert "knee_criteria" in studies.STUDIES and studies.STUDIES["knee_criteria"] is study
     summary = studies.run("knee_criteria", tmp_path, quick=True)
     cv = pd.read_csv(tmp_path / "curves.csv")
     assert list(cv.columns) == ["ligament", "axial_compression_mm", "bending_deg", "critical_shear_mm"]

@@ -1,4 +1,4 @@
-"""The EEVC WG17 legform (``mjxleg.legform``): knee characteristics, mass properties, MJX against MuJoCo C,
+"""The EEVC WG17 legform (``mjxleg.rigs.legform``): knee characteristics, mass properties, MJX against MuJoCo C,
 a batched impact and bad input."""
 
 from __future__ import annotations
@@ -10,11 +10,11 @@ import pytest
 from mujoco import mjx
 
 from mjxleg import constants as C
-from mjxleg import legform as L
-from mjxleg import params as P
-from mjxleg import paramsets
 from mjxleg.errors import ParamError
-from mjxleg.rollout import _accumulate, kin_from_mjx
+from mjxleg.model import params as P
+from mjxleg.model import paramsets
+from mjxleg.physics.loads import _accumulate, kin_from_mjx
+from mjxleg.rigs import legform as L
 
 STATIC_RTOL = 5e-3       # settled knee displacement/angle against the input curve (relative)
 MASS_TOL = 1e-6          # kg, m, kg m^2: compiled mass properties against the constants
@@ -64,7 +64,7 @@ def _settle(loads_shear, moments):
 def test_static_knee_characteristic_reproduces_the_input_curves():
     """Static shear and bending of the knee in the MJX model (femur clamped, constant load on the tibia,
     settled with damping) reproduce the input characteristics ``constants.LEGFORM_KNEE_SHEAR_*`` and
-    ``LEGFORM_KNEE_BENDING_*`` (issue 6 acceptance) at points on each of their segments, each sign:
+    ``LEGFORM_KNEE_BENDING_*`` (the regulation limits) at points on each of their segments, each sign:
     displacement/angle within ``STATIC_RTOL`` = 0.5 % of the curve's inverse at the applied load; a pure
     moment gives no shear and a force at the knee centre no bending (1e-6 m, 1e-5 rad)."""
     shear_loads = np.array([750.0, 2500.0, 6000.0, -2500.0])    # N: segments 1, 2, 3 (and the other sign)
@@ -82,7 +82,7 @@ def test_static_knee_characteristic_reproduces_the_input_curves():
 
 def test_mass_properties():
     """Compiled masses, CoGs and transverse inertias equal the EEVC WG17 values of ``constants.LEGFORM_*``
-    (shared/sources.md: 13.4 kg; femur 8.6 kg, 217 mm, 0.127 kg m^2; tibia 4.8 kg, 233 mm, 0.120 kg m^2)
+    (docs/references.md: 13.4 kg; femur 8.6 kg, 217 mm, 0.127 kg m^2; tibia 4.8 kg, 233 mm, 0.120 kg m^2)
     to ``MASS_TOL`` = 1e-6; the foot is lumped into the tibia (two bodies, no ankle)."""
     lf = L.build()
     mj = lf.mj
@@ -116,7 +116,7 @@ def bumper_only():
 
 def test_batched_impact_is_physical(bumper_only):
     """A batch of two bumper-only impacts runs and is finite, and the knee bends the way rigid-body
-    mechanics of the legform says (mass properties of shared/sources.md): for a lateral force F at h below
+    mechanics of the legform says (mass properties of docs/references.md): for a lateral force F at h below
     the knee of the straight legform the knee moment is ``F (0.491 h - 0.112 m)``, zero at h = 0.228 m (the
     tibia's point of zero knee moment).  So a bumper 60 mm below the knee first bends the knee in valgus
     (+, the ankle lags in -x) and one 400 mm below in varus (-); the shear force ``F (0.553 - 1.593 h)``
@@ -162,7 +162,7 @@ def test_mjx_matches_mujoco_c(bumper_only):
 ])
 def test_bad_input_raises_param_error(kw, field):
     """Unknown front-end, non-finite or out-of-range heights, speeds, knee height, duration, timestep or Params
-    leaves raise ParamError naming the field and (for numbers) the allowed range (issue 6)."""
+    leaves raise ParamError naming the field and (for numbers) the allowed range."""
     with pytest.raises(ParamError, match=field) as e:
         L.simulate(**kw)
     if field != "frontend":

@@ -1,4 +1,4 @@
-"""``mjxleg.metrics`` against hand-computed cases, and ``results.status_of``.
+"""``mjxleg.injury.metrics`` against hand-computed cases, and ``results.status_of``.
 
 The streaming ``update_*`` functions are fed step by step from a Python loop with jax.numpy
 arrays (no jit, no rollout), and checked against the expected numbers written out below and
@@ -12,8 +12,8 @@ import math
 import jax.numpy as jnp
 import numpy as np
 
-from mjxleg import metrics as M
-from mjxleg import results
+from mjxleg.injury import metrics as M
+from mjxleg.sweeps import results
 
 # JAX runs in float32 by default: ~6e-8 relative rounding per operation.
 F32_RTOL = 1e-6

@@ -8,7 +8,8 @@ import pytest
 
 import mjxleg
 from mjxleg import constants as C
-from mjxleg import model, rollout
+from mjxleg.model import build as model
+from mjxleg.physics import knee, loads
 
 POSE_ATOL = 1e-6   # m / - : knee_pose against mj_kinematics (float64 MuJoCo, float32 JAX)
 
@@ -59,7 +60,7 @@ def test_knee_pose_matches_mujoco_kinematics():
     lm = model.build("us50m")
     mj = lm.mj
     d = mujoco.MjData(mj)
-    kq = rollout._knee_qadr(lm)
+    kq = knee._knee_qadr(lm)
     q = np.array([0.004, -0.002, 0.001, 0.3, -0.2, 0.15])
     d.qpos[kq] = q
     mujoco.mj_kinematics(mj, d)
@@ -67,7 +68,7 @@ def test_knee_pose_matches_mujoco_kinematics():
     Rf = d.xmat[f].reshape(3, 3)
     rel_pos = Rf.T @ (d.xpos[t] - d.xpos[f])
     rel_rot = Rf.T @ d.xmat[t].reshape(3, 3)
-    trans, R = rollout.knee_pose(jnp.asarray(q))
+    trans, R = knee.knee_pose(jnp.asarray(q))
     np.testing.assert_allclose(lm.knee_in_femur + np.asarray(trans), rel_pos, atol=POSE_ATOL)
     np.testing.assert_allclose(np.asarray(R), rel_rot, atol=POSE_ATOL)
 
@@ -80,12 +81,12 @@ def test_knee_energy_gradient_is_the_custom_force():
     p = mjxleg.default_params().replace(lig_damping=0.0, condyle_damping=0.0)
     q = np.array([0.001, 0.0005, 0.0008, 0.02, 0.0, 0.01])
     d = mujoco.MjData(mj)
-    kq = rollout._knee_qadr(lm)
+    kq = knee._knee_qadr(lm)
     d.qpos[kq] = q
     mujoco.mj_forward(mj, d)
-    k = rollout.kin_from_mujoco(d)
-    fs = rollout.ForceState(jnp.asarray(-10.0), jnp.asarray(0.0), jnp.zeros((3, 9)), jnp.zeros(lm.nlig))
-    qfrc, xfrc, _ = rollout.custom_forces(lm, sc, p, k, fs)
+    k = loads.kin_from_mujoco(d)
+    fs = loads.ForceState(jnp.asarray(-10.0), jnp.asarray(0.0), jnp.zeros((3, 9)), jnp.zeros(lm.nlig))
+    qfrc, xfrc, _ = loads.custom_forces(lm, sc, p, k, fs)
     # map the Cartesian forces to generalised forces with MuJoCo's own Jacobians
     gen = np.array(qfrc, dtype=float)
     for b in range(mj.nbody):
@@ -93,6 +94,6 @@ def test_knee_energy_gradient_is_the_custom_force():
         jacr = np.zeros((3, mj.nv))
         mujoco.mj_jacBodyCom(mj, d, jacp, jacr, b)  # xfrc_applied acts at the CoM
         gen += jacp.T @ np.asarray(xfrc[b, :3]) + jacr.T @ np.asarray(xfrc[b, 3:])
-    grad = jax.grad(lambda x: rollout.knee_energy(lm, p, x))(jnp.asarray(q))
+    grad = jax.grad(lambda x: knee.knee_energy(lm, p, x))(jnp.asarray(q))
     # bending hinges, gravity etc. are not knee forces; compare the knee DOFs only (N or N m)
     np.testing.assert_allclose(gen[lm.knee_dof], -np.asarray(grad), rtol=1e-3, atol=0.05)

@@ -1,13 +1,14 @@
 """MJX rollout against MuJoCo C (mj_step1 / custom forces / mj_step2) on the same model.
 
-Reference: ``mjxleg.reference.simulate_c``, the same MJCF compiled by MuJoCo C, fed the same
-custom forces (the very ``rollout.custom_forces`` function) at every step.
+Reference: ``mjxleg.rollout.reference.simulate_c``, the same MJCF compiled by MuJoCo C, fed the same
+custom forces (the very ``loads.custom_forces`` function) at every step.
 """
 
 import numpy as np
 
 import mjxleg
-from mjxleg import reference, rollout
+from mjxleg.physics import knee
+from mjxleg.rollout import reference
 
 QPOS_ATOL = 1e-4        # m or rad, over the first 20 ms (float32 MJX; measured ~2e-6)
 FORCE_RTOL = 1e-3       # of the peak bumper force
@@ -28,7 +29,7 @@ def test_mjx_matches_mujoco_c_first_20ms(short_scenario):
     assert f_c.max() > 3000.0
     assert np.abs(f_mjx - f_c).max() < FORCE_RTOL * f_c.max()
     # the knee moved (the comparison is not of a resting leg)
-    kq = rollout._knee_qadr(sc.model())
+    kq = knee._knee_qadr(sc.model())
     assert np.abs(q_c[:, kq[0]] - q_c[0, kq[0]]).max() > 1e-3
 
 

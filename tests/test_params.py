@@ -1,4 +1,4 @@
-"""Validation of ``mjxleg.params``: bad input raises ``ParamError`` naming the field and the range."""
+"""Validation of ``mjxleg.model.params``: bad input raises ``ParamError`` naming the field and the range."""
 
 from __future__ import annotations
 
@@ -7,15 +7,7 @@ import pytest
 
 from mjxleg import constants as C
 from mjxleg.errors import ParamError
-from mjxleg.params import (
-    FIELDS,
-    RANGES,
-    broadcast,
-    default_params,
-    make_params,
-    stack,
-    validate,
-)
+from mjxleg.model.params import FIELDS, RANGES, broadcast, default_params, make_params, stack, validate
 
 US_HIP = 0.915   # m, ~ US50M.hip_height = 0.493 + 0.4222 = 0.9152 m
 

@@ -1,4 +1,4 @@
-"""Named parameter sets (``mjxleg.paramsets``): selection, scopes, provenance, clear errors.
+"""Named parameter sets (``mjxleg.model.paramsets``): selection, scopes, provenance, clear errors.
 
 References: the checked-in file ``mjxleg/data/paramsets/seed004_fullbody.json`` (written by
 ``mjxleg run seed004_fit``) and ``mjxleg.constants`` for the ``assumed`` set; the fit's own record
@@ -15,9 +15,9 @@ import pytest
 
 import mjxleg
 from mjxleg import constants as C
-from mjxleg import paramsets, published
 from mjxleg.errors import ParamError
-from mjxleg.params import FIELDS, RANGES, default_params
+from mjxleg.model import data, paramsets
+from mjxleg.model.params import FIELDS, RANGES, default_params
 from mjxleg.studies import seed004_fit
 
 CALIBRATED = paramsets.load(paramsets.DEFAULT)
@@ -76,7 +76,7 @@ def test_recorded_fit_matches_what_the_study_reads_today():
     prov = CALIBRATED.provenance
     assert tuple(prov["columns"]) == seed004_fit.FIT_METRICS
     assert tuple(prov["cases"]) == seed004_fit.FIT_SHAPES
-    digest = hashlib.sha256((published.ASSET_DIR / "seed004_tables_A1_A2.csv").read_bytes()).hexdigest()
+    digest = hashlib.sha256(data.path("seed004_tables_A1_A2.csv").read_bytes()).hexdigest()
     assert prov["reference_sha256"] == digest
 
 

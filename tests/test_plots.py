@@ -1,4 +1,4 @@
-"""mjxleg.plots on hand-made DataFrames (no simulation): what each helper draws, and its errors."""
+"""mjxleg.viz.plots on hand-made DataFrames (no simulation): what each helper draws, and its errors."""
 
 import ast
 from pathlib import Path
@@ -14,8 +14,8 @@ import pytest  # noqa: E402
 from matplotlib.collections import PolyCollection, QuadMesh  # noqa: E402
 from matplotlib.contour import ContourSet  # noqa: E402
 
-from mjxleg import plots  # noqa: E402
 from mjxleg.errors import ParamError  # noqa: E402
+from mjxleg.viz import plots  # noqa: E402
 
 
 @pytest.fixture(autouse=True)

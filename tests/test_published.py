@@ -1,4 +1,4 @@
-"""The transcriptions of seed 004 in assets/ (Tables A1/A2 and Fig. 14), checked against the seed text."""
+"""The transcriptions of seed 004 in mjxleg/model/data/ (Tables A1/A2 and Fig. 14), checked against the seed text."""
 
 import re
 from pathlib import Path
@@ -6,7 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mjxleg import constants, published
+from mjxleg import constants
+from mjxleg.model import published
 
 SEED_DIR = Path(__file__).resolve().parents[1].parent / "shared" / "seeds"  # ../shared/seeds of the checkout
 
@@ -62,7 +63,7 @@ _A_ROWS = {"Femur-up moment [Nm]": "femur_up_moment_Nm", "Femur-mid moment [Nm]"
 
 
 def test_seed004_tables_match_seed_text_every_cell():
-    """All 180 cells of assets/seed004_tables_A1_A2.csv against the Appendix of the seed text."""
+    """All 180 cells of mjxleg/model/data/seed004_tables_A1_A2.csv against the Appendix of the seed text."""
     text = _seed004_text()
     appendix = text[text.index("Table A1. Peak values"):]
     blocks = dict(zip(("shape1", "shape2"), appendix.split("Table A2. Peak values")))

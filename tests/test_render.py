@@ -1,4 +1,4 @@
-"""mjxleg.render and ``mjxleg render``: offscreen frames with mujoco.Renderer (MUJOCO_GL=egl headless).
+"""mjxleg.viz.render and ``mjxleg render``: offscreen frames with mujoco.Renderer (MUJOCO_GL=egl headless).
 
 Reference: the rendered pixels themselves.  A frame is "not blank" when at least 2 % and at most
 60 % of its pixels are drawn geoms (segmentation), the limb's skin colour and the front-end's grey
@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from mjxleg import cli, render
+from mjxleg import cli, studies
 from mjxleg.errors import ParamError
+from mjxleg.viz import render
 
 SMOKE = str(Path(__file__).resolve().parents[1] / "studies" / "configs" / "smoke.toml")
 W, H = 96, 144
@@ -22,7 +23,7 @@ W, H = 96, 144
 
 @pytest.fixture(scope="module")
 def traj():
-    sc, plan, base = render.plan_of(SMOKE)
+    sc, plan, base = studies.plan_of(SMOKE)
     return render.trajectory(sc, base.replace(**{k: float(v) for k, v in plan.iloc[0].items()}))
 
 

@@ -16,8 +16,9 @@ import pandas as pd
 import pytest
 
 import mjxleg
-from mjxleg import api, results, rollout
-from mjxleg.config import ConfigError
+from mjxleg import rollout
+from mjxleg.sweeps import results, runner, store
+from mjxleg.sweeps.config import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "studies" / "configs" / "smoke.toml"   # 12 variants, 3 chunks of 4, 5 ms, two channels recorded
@@ -33,7 +34,7 @@ def test_sigkill_mid_chunk_then_resume_equals_uninterrupted(tmp_path):
     killed = tmp_path / "killed"
     chunks = killed / "chunks"
     # hold each chunk for 3 s between its temporary file and its rename, so the kill lands mid-chunk
-    env = dict(os.environ, **{api.WRITE_DELAY_ENV: "3"})
+    env = dict(os.environ, **{store.WRITE_DELAY_ENV: "3"})
     proc = subprocess.Popen(sweep_cmd(killed), env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT)
     try:
         deadline = time.time() + START_TIMEOUT_S
@@ -76,7 +77,7 @@ def test_sigkill_mid_chunk_then_resume_equals_uninterrupted(tmp_path):
     # an uninterrupted run of the same config, in this process
     full_dir = tmp_path / "full"
     before = rollout.TRACE_COUNT["rollout"]
-    full = api.sweep_config(CONFIG, full_dir, progress=False)
+    full = runner.sweep_config(CONFIG, full_dir, progress=False)
     assert rollout.TRACE_COUNT["rollout"] - before <= 1
 
     got = mjxleg.load(killed)
@@ -111,10 +112,10 @@ def test_sigkill_mid_chunk_then_resume_equals_uninterrupted(tmp_path):
     other.write_text(CONFIG.read_text().replace("butt_mass = [0.0, 2.0, 4.0]", "butt_mass = [0.0, 2.0, 5.0]"))
     before = rollout.TRACE_COUNT["rollout"]
     with pytest.raises(ConfigError, match="holds a different sweep"):
-        api.sweep_config(other, killed, progress=False)
+        runner.sweep_config(other, killed, progress=False)
     with pytest.raises(ConfigError, match="chunk_size changed: there 4, now 6"):
-        api.sweep_config(mjxleg.config.parse_config(CONFIG.read_text().replace("chunk_size = 4", "chunk_size = 6")),
-                         killed, progress=False)
+        changed = mjxleg.sweeps.config.parse_config(CONFIG.read_text().replace("chunk_size = 4", "chunk_size = 6"))
+        runner.sweep_config(changed, killed, progress=False)
     assert rollout.TRACE_COUNT["rollout"] == before
     pd.testing.assert_frame_equal(mjxleg.load(killed), got)            # and the directory is left as it was
 
@@ -129,6 +130,6 @@ def test_a_live_sweep_holds_its_directory(tmp_path, monkeypatch):
     lock = {"host": socket.gethostname(), "pid": os.getppid(), "since": "now"}   # a live process, not us
     (out / ".lock").write_text(json.dumps(lock))
     with pytest.raises(mjxleg.ParamError, match=f"being written by another sweep \\(pid {os.getppid()}"):
-        api.sweep_config(CONFIG, out, progress=False)
+        runner.sweep_config(CONFIG, out, progress=False)
     assert json.loads((out / ".lock").read_text()) == lock                    # its lock is left alone
     assert not (out / "chunks").exists()

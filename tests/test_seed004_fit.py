@@ -1,7 +1,7 @@
-"""The seed-004 full-body fit (``mjxleg.studies.seed004_fit``) and its fitter (``mjxleg.lsq``).
+"""The seed-004 full-body fit (``mjxleg.studies.seed004_fit``) and its fitter (``mjxleg.calibration.lsq``).
 
 References:
-* seed 004 Tables A1/A2 (``assets/seed004_tables_A1_A2.csv``): the fit must read only their ``full``
+* seed 004 Tables A1/A2 (``mjxleg/model/data/seed004_tables_A1_A2.csv``): the fit must read only their ``full``
   rows.  Changing every isolated value of a copy must leave the fitted values bit-identical (tolerance
   0); changing a fitted full-body value must move them (the test's negative control, so it can fail).
 * a known optimum: the fitter recovers the force scale that produced a synthetic reference, from a
@@ -13,10 +13,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mjxleg import params as P
-from mjxleg import paramsets, published, rollout
+from mjxleg import rollout
+from mjxleg.calibration.lsq import calibrate_batched
 from mjxleg.errors import ParamError
-from mjxleg.lsq import calibrate_batched
+from mjxleg.model import params as P
+from mjxleg.model import paramsets, published
 from mjxleg.studies import seed004_fit
 
 

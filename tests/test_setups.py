@@ -3,7 +3,7 @@
 import numpy as np
 
 import mjxleg
-from mjxleg import rollout
+from mjxleg.physics import knee
 
 STANDING = mjxleg.Scenario(setup="standing", duration=0.020, record=("xpos", "vehicle_x", "qpos"), record_every=10)
 
@@ -33,8 +33,8 @@ def test_settled_knee_is_at_equilibrium():
     import jax
     lm = STANDING.model()
     p = mjxleg.default_params()
-    q = rollout.settle_knee(lm, p)
-    g = jax.grad(lambda x: rollout.knee_energy(lm, p, x))(q)
+    q = knee.settle_knee(lm, p)
+    g = jax.grad(lambda x: knee.knee_energy(lm, p, x))(q)
     # residual force on the solved DOFs below 1 N (translations) / 0.1 N m (rotations);
     # pre-tension alone is ~100-200 N per ligament
     assert np.all(np.abs(np.asarray(g)[:3]) < 1.0), g

@@ -47,12 +47,12 @@ def test_nan_variant_is_flagged_and_chunk_goes_on(short_scenario):
     sc = short_scenario
     # a NaN rest state cannot be requested through validated params, so poison the batch directly
     grid = {"butt_mass": np.linspace(0.0, 7.0, 32)}
-    batch, n = mjxleg.api.grid_to_params(sc, grid)
+    batch, n = mjxleg.sweeps.chunks.grid_to_params(sc, grid)
     damping = np.full(32, 250.0)
     damping[5] = np.nan
     batch = batch.replace(lig_damping=damping)
     metrics, _ = rollout.compiled_rollout(sc)(batch)
-    df = mjxleg.results.rows(batch, metrics)
+    df = mjxleg.sweeps.results.rows(batch, metrics)
     assert df["status"].iloc[5].startswith("nan")
     assert (df["status"].drop(index=5) == "ok").all()
 

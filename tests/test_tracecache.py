@@ -1,4 +1,4 @@
-"""``mjxleg.tracecache``: the traced program persists across processes and gives jax.jit's answer.
+"""``mjxleg.rollout.tracecache``: the traced program persists across processes and gives jax.jit's answer.
 
 References: the same function through plain ``jax.jit`` (outputs equal to float32 rounding,
 rtol 1e-6), and a second Python process that must load the entry instead of tracing (its
@@ -15,8 +15,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mjxleg import tracecache
-from mjxleg.scenario import Scenario
+from mjxleg.model.scenario import Scenario
+from mjxleg.rollout import tracecache
 
 RTOL = 1e-6
 
@@ -68,7 +68,7 @@ def test_a_damaged_entry_is_traced_again(cache):
 CHILD = """
 import json, sys
 import jax.numpy as jnp
-from mjxleg import tracecache
+from mjxleg.rollout import tracecache
 from pathlib import Path
 tracecache.directory = lambda: Path(sys.argv[1])
 f = tracecache.CachedJit(lambda x: {"y": jnp.tanh(x) * 3.0}, key="child", name="c")
@@ -91,10 +91,36 @@ def test_a_second_process_loads_instead_of_tracing(tmp_path):
     np.testing.assert_allclose(second["y"], first["y"], rtol=0)
 
 
-def test_code_digest_covers_the_package_and_its_data():
-    d = tracecache.code_digest()
-    assert len(d) == 64
-    assert (tracecache.PACKAGE_DIR / "rollout.py").is_file() and (tracecache.ASSET_DIR).is_dir()
+def test_code_digest_covers_the_package_and_its_data(tmp_path, monkeypatch):
+    """An edit to a module or to a data file, or a renamed file, changes the digest; a __pycache__ does not.
+
+    Reference: the digest of an unchanged copy of a small package tree (must be equal to itself)."""
+    root = tmp_path / "pkg"
+    (root / "model" / "data").mkdir(parents=True)
+    (root / "step.py").write_text("x = 1\n")
+    (root / "model" / "data" / "table.csv").write_text("a,b\n1,2\n")
+    monkeypatch.setattr(tracecache, "PACKAGE_DIR", root)
+
+    def digest():
+        tracecache.code_digest.cache_clear()
+        return tracecache.code_digest()
+
+    try:
+        d0 = digest()
+        assert len(d0) == 64 and digest() == d0
+        (root / "__pycache__").mkdir()
+        (root / "__pycache__" / "step.cpython-311.pyc").write_bytes(b"\0")
+        assert digest() == d0
+        (root / "model" / "data" / "table.csv").write_text("a,b\n1,3\n")
+        d1 = digest()
+        assert d1 != d0
+        (root / "step.py").write_text("x = 2\n")
+        d2 = digest()
+        assert d2 not in (d0, d1)
+        (root / "step.py").rename(root / "other.py")
+        assert digest() not in (d0, d1, d2)
+    finally:
+        tracecache.code_digest.cache_clear()
 
 
 def test_off_switch_falls_back_to_plain_jit(monkeypatch):

@@ -1,15 +1,15 @@
-"""Study ``bumper_height`` (issue 6): the EEVC WG17 legform against the human limb over bumper heights.
+"""Study ``bumper_height``: the EEVC WG17 legform against the human limb over bumper heights.
 
 A simplified bumper (the ``FRONTEND`` bumper part alone: the BLE and the lower stiffener are parked
 ``PARKED_SETBACK`` behind it, out of reach within ``DURATION``) strikes each model at its own knee height
 and at ``OFFSETS_MM`` from it, at 40 km/h (``Params.speed``).  Models (``MODELS``):
 
-* ``full_body``: the full-body pedestrian of issue 5 (``setup="full_body"``, the 1400 kg vehicle moving);
+* ``full_body``: the full-body pedestrian (``setup="full_body"``, the 1400 kg vehicle moving);
 * ``isolated_0kg``, ``isolated_28kg``, ``isolated_calibrated``: the isolated limb of seed 004
   (``setup="isolated"``: the limb launched at the front-end, which does not slow down) with 0 kg, about
   half the upper body (``constants.BUMPER_STUDY_HALF_UPPER_BODY_MASS``) and the gradient-calibrated
   buttock mass of the ``buttock_mass`` study (``constants.BUMPER_STUDY_CALIBRATED_BUTTOCK_MASS``) at the hip;
-* ``eevc_legform``: ``mjxleg.legform`` (rigid segments, its knee of one shearing and one bending element).
+* ``eevc_legform``: ``mjxleg.rigs.legform`` (rigid segments, its knee of one shearing and one bending element).
 
 Human variants (``VARIANTS``): ``baseline``; ``rigid_bones`` (bone bending stiffness x
 ``constants.BUMPER_STUDY_RIGID_BONE_SCALE``, the stiffest that stays stable at the default timestep: the
@@ -22,7 +22,7 @@ knee's shear displacement and bending (valgus) angle, the tibia relative to the 
 (human: ``metrics.knee_shear_and_bending`` of the knee's slide-x and valgus DOFs; legform: its shear slide
 and bending hinge); ``peak_tibia_accel_g`` is the CFC 180 peak of the tibia acceleration in the impact
 direction (legform: at the EEVC accelerometer 66 mm below the knee; human: at bumper level, the rollout's
-``tibia_accel_cfc180``).  Regulation outcomes (``mjxleg.criteria``): ``eevc_pass`` from those three;
+``tibia_accel_cfc180``).  Regulation outcomes (``mjxleg.injury.criteria``): ``eevc_pass`` from those three;
 ``flexpli_r127_pass`` and ``euroncap_points`` from the worst tibia section moment and the MCL, ACL and PCL
 elongations (human only; the EEVC legform has no such gauges: NA).
 
@@ -39,17 +39,21 @@ import mujoco
 import numpy as np
 import pandas as pd
 
-from .. import constants as C
-from .. import criteria, legform, plots, results, rollout
-from .. import params as P
-from ..errors import ParamError
-from ..scenario import Scenario
+from mjxleg import constants as C
+from mjxleg import rollout
+from mjxleg.errors import ParamError
+from mjxleg.injury import criteria
+from mjxleg.model import params as P
+from mjxleg.model.scenario import Scenario
+from mjxleg.rigs import legform
+from mjxleg.sweeps import results
+from mjxleg.viz import plots
 
 DESCRIPTION = ("EEVC WG17 legform vs the human limb (full body, isolated 0/28 kg/calibrated; rigid bones, locked "
-               "ankle) struck by a simplified bumper at the knee and +/-40, +/-80 mm, 40 km/h (issue 6)")
+               "ankle) struck by a simplified bumper at the knee and +/-40, +/-80 mm, 40 km/h")
 ANTHROPOMETRY = "cn50m"     # the pedestrian of seed 004 and of the buttock_mass study
 FRONTEND = "shape1"         # its bumper part: radius, curve (constants.FRONTENDS)
-OFFSETS_MM = (-80.0, -40.0, 0.0, 40.0, 80.0)   # issue 6: bumper centre from the knee height
+OFFSETS_MM = (-80.0, -40.0, 0.0, 40.0, 80.0)   # study brief: bumper centre from the knee height
 QUICK_OFFSETS_MM = (-80.0, 80.0)
 MODELS = ("full_body", "isolated_0kg", "isolated_28kg", "isolated_calibrated", "eevc_legform")
 QUICK_MODELS = ("isolated_0kg", "eevc_legform")
@@ -59,7 +63,7 @@ ISOLATED_MASS = {"isolated_0kg": 0.0, "isolated_28kg": float(C.BUMPER_STUDY_HALF
 DURATION = 0.040            # s: the knee shear and bending peak within it (the legform by ~20 ms)
 QUICK_DURATION = 0.005
 PARKED_SETBACK = P.RANGES["ble_setback"][1]   # m: the BLE and stiffener this far behind the bumper face
-SNAPSHOT_OFFSET_MM = 80.0   # issue 6: snapshots of the kinematics at +80 mm
+SNAPSHOT_OFFSET_MM = 80.0   # study brief: snapshots of the kinematics at +80 mm
 SNAPSHOT_MS = (0.0, 8.0, 16.0, 24.0, 32.0)
 RECORD_EVERY = 20           # steps between recorded body positions (2 ms at 1e-4 s)
 COLUMNS = ["model", "variant", "bumper_offset_mm", "bumper_height_mm", "knee_height_mm", "peak_shear_mm",

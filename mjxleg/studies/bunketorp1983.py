@@ -2,9 +2,9 @@
 
 A leg specimen with part of the pelvis and a concentrated body mass on top, the knee extended, stands
 free on the ground and is struck by a car front (bumper, hood edge at 800 mm) in the four
-configurations of seed 000 Table 2 (``mjxleg.bunketorp``).  The bones are seed 000's breakable leg:
+configurations of seed 000 Table 2 (``mjxleg.rigs.bunketorp``).  The bones are seed 000's breakable leg:
 every bending section is a fracturable joint under the force-duration criterion
-(``Scenario.fracture = "force_duration"``, ``mjxleg.fracture``), in the calibration and the study.
+(``Scenario.fracture = "force_duration"``, ``mjxleg.physics.fracture``), in the calibration and the study.
 
 Steps:
 
@@ -17,17 +17,17 @@ Steps:
 2. Run the four configurations as one batch of one compiled rollout with the fitted characteristics.
 3. Report ``summary.csv`` (one row per configuration: ours, the tests and the seed's simulation side
    by side), the calibration (``calibration.csv``, ``calibration_history.csv``,
-   ``fitted_characteristics.csv``: the record kept in ``assets/seed000_bunketorp_fit.csv``), the fitted
+   ``fitted_characteristics.csv``: the record kept in ``mjxleg/model/data/seed000_bunketorp_fit.csv``), the fitted
    curves, the bumper-force and leg-acceleration histories (seed 000 Figs. 8 and 9) and a printed
    list of where ours and the published values agree or disagree.  Accelerations, condyle forces,
    ligament strains and AIS are predictions.
 
-``--quick`` (the tests) skips the calibrations, uses the recorded fit of ``assets/`` (the start
+``--quick`` (the tests) skips the calibrations, uses the recorded fit of ``mjxleg/model/data/`` (the start
 characteristics when there is none) and simulates 10 ms.
 
 The measured results (peak forces against Table 3, the predictions against Tables 4-6) are in the
 README's Bunketorp section and in the study's printed comparison; the fit record is
-``assets/seed000_bunketorp_fit.csv``.
+``mjxleg/model/data/seed000_bunketorp_fit.csv``.
 """
 
 from __future__ import annotations
@@ -42,11 +42,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .. import api, bunketorp, plots, published
-from .. import constants as C
-from .. import metrics as M
-from .. import params as P
-from ..errors import ParamError
+from mjxleg import constants as C
+from mjxleg.errors import ParamError
+from mjxleg.injury import metrics as M
+from mjxleg.model import params as P
+from mjxleg.model import published
+from mjxleg.rigs import bunketorp
+from mjxleg.sweeps import store
+from mjxleg.viz import plots
 
 DESCRIPTION = ("Bunketorp leg-specimen car-front tests at 31 km/h, 4 configurations, bumper characteristics "
                "fitted to seed 000 Table 3, breakable leg (seed 000 Tables 3-6, Figs. 8-9)")
@@ -79,7 +82,7 @@ def render_plan(quick: bool = False):
     """``mjxleg render bunketorp1983 --variant N``: configuration ``NAMES[N]`` with the recorded fit.
 
     The configurations differ in a curve leaf, which a plan row (scalars) cannot carry, so the base is a
-    :class:`mjxleg.bunketorp.PlanBase` that picks the configuration's curve by ``configuration_index``."""
+    :class:`mjxleg.rigs.bunketorp.PlanBase` that picks the configuration's curve by ``configuration_index``."""
     sc = bunketorp.scenario(duration=QUICK_DURATION if quick else DURATION)
     plan = bunketorp.grid(NAMES)
     plan.insert(0, "configuration_index", np.arange(len(NAMES), dtype=float))
@@ -132,11 +135,11 @@ def _calibrate(bumper_type: str, store: Path) -> dict:
 
 
 def _provenance_header(cal: pd.DataFrame) -> str:
-    rev, dirty = api.git_revision()
-    v = api.package_versions()
+    rev, dirty = store.git_revision()
+    v = store.package_versions()
     when = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
     lines = [
-        "Fitted bumper characteristics of the Bunketorp rig (mjxleg.bunketorp), seed 000 Table 3 test means only.",
+        "Fitted bumper characteristics of the Bunketorp rig (mjxleg.rigs.bunketorp), seed 000 Table 3 test means only.",
         f"Written by `mjxleg run bunketorp1983` on {when} (mjxleg {v.get('mjxleg')}, jax {v.get('jax')}, mujoco-mjx "
         f"{v.get('mujoco-mjx')}, git {rev or 'n/a'}{' + uncommitted changes' if dirty else ''}).",
         f"Each row: mjxleg.calibrate of the free scales (column free) of the bumper structure, {bunketorp.FORCE_SCALE} "
@@ -272,7 +275,8 @@ def run(out_dir: Path, *, quick: bool = False) -> pd.DataFrame:
     if quick:
         rec = bunketorp.fitted_characteristics()
         fit = dict(rec or {})
-        cal = _start_rows(fit, f"assets/{bunketorp.FIT_FILE}" if rec else "start characteristic (no fit recorded)")
+        cal = _start_rows(fit, f"mjxleg/model/data/{bunketorp.FIT_FILE}" if rec
+                          else "start characteristic (no fit recorded)")
         hist_rows = []
     else:
         res = [_calibrate(t, out_dir / "calibration.json") for t in bunketorp.BUMPER_TYPES]

@@ -1,4 +1,4 @@
-"""Buttock-mass study (issue 5, seed 004): which mass on an isolated limb reproduces the full body?
+"""Buttock-mass study (seed 004): which mass on an isolated limb reproduces the full body?
 
 For each of the four front-ends of seed 004 (Shape 0-3, BLE heights 609-869 mm), at 40 km/h:
 
@@ -28,11 +28,13 @@ import numpy as np
 import optax
 import pandas as pd
 
-from .. import api, buttock, published
-from .. import constants as C
-from .. import params as P
-from ..calibrate import GAUSS_NEWTON_DAMPING, GAUSS_NEWTON_OPTIMIZER, calibrate, loss_and_grad
-from ..scenario import Scenario
+from mjxleg import constants as C
+from mjxleg.calibration import GAUSS_NEWTON_DAMPING, GAUSS_NEWTON_OPTIMIZER, calibrate, loss_and_grad
+from mjxleg.model import params as P
+from mjxleg.model import published
+from mjxleg.model.scenario import Scenario
+from mjxleg.rigs import buttock
+from mjxleg.sweeps import runner
 
 DESCRIPTION = ("full-body pedestrian vs isolated limb with 0-7 kg buttock mass, 4 front-ends, grid and "
                "gradient-calibrated optimal mass vs BLE height (seed 004)")
@@ -111,17 +113,17 @@ def run(out_dir: Path, *, quick: bool = False, chunk_size: int = 16, steps: int 
 
     # 1. full-body references, all shapes in one batch
     t0 = time.perf_counter()
-    full = api.sweep(sc["full"], pd.DataFrame([shape_params(s) for s in shapes]), chunk_size=len(shapes),
+    full = runner.sweep(sc["full"], pd.DataFrame([shape_params(s) for s in shapes]), chunk_size=len(shapes),
                      out_dir=out_dir / "full_body", progress=False)
     full.insert(0, "shape", _shape_of(full, shapes))
     full.to_csv(out_dir / "full_body.csv", index=False)
     print(f"full body: {len(shapes)} shapes in {time.perf_counter() - t0:.0f} s")
-    kin = api.sweep(sc["kinematics"], pd.DataFrame([shape_params(s) for s in shapes]), chunk_size=len(shapes),
+    kin = runner.sweep(sc["kinematics"], pd.DataFrame([shape_params(s) for s in shapes]), chunk_size=len(shapes),
                     out_dir=out_dir / "full_body_kinematics", progress=False)
 
     # 2. the isolated limb, every shape x mass in one sweep
     t0 = time.perf_counter()
-    iso = api.sweep(sc["isolated"], _grid(shapes, masses), chunk_size=min(chunk_size, len(shapes) * len(masses)),
+    iso = runner.sweep(sc["isolated"], _grid(shapes, masses), chunk_size=min(chunk_size, len(shapes) * len(masses)),
                     out_dir=out_dir / "isolated", progress=False)
     grid_wall = _grid_wall(out_dir / "isolated", time.perf_counter() - t0)
     iso.insert(0, "shape", _shape_of(iso, shapes))
@@ -154,7 +156,7 @@ def run(out_dir: Path, *, quick: bool = False, chunk_size: int = 16, steps: int 
     cal = pd.DataFrame(cal_rows)
     at_fit = pd.DataFrame([{"butt_mass": float(row.gradient_optimal_kg), **shape_params(row.shape)}
                            for row in cal.itertuples()])
-    rerun = api.sweep(sc["isolated"], at_fit, chunk_size=max(len(shapes), 2), progress=False)
+    rerun = runner.sweep(sc["isolated"], at_fit, chunk_size=max(len(shapes), 2), progress=False)
     rerun.insert(0, "shape", list(cal["shape"]))
     for i, s in enumerate(shapes):
         ref = full.loc[full["shape"] == s, METRICS].iloc[0]
@@ -318,7 +320,7 @@ def _chains(lm) -> list:
 
 
 def _xpos(hist_dir, variant, nbody) -> tuple:
-    from .. import results
+    from mjxleg.sweeps import results
     h = results.load_histories(hist_dir, channels="xpos", variants=variant)
     t = np.sort(h["time_s"].unique())
     v = h["value"].to_numpy().reshape(len(t), nbody, 3)
@@ -327,17 +329,17 @@ def _xpos(hist_dir, variant, nbody) -> tuple:
 
 def plot_kinematics(hist_dir: Path, sc: Scenario, runs: pd.DataFrame, path: Path) -> Path:
     """Stick figures viewed from behind (x-z plane) at ``SNAPSHOT_MS``, one row per shape, with the front-end."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.patches
+    from matplotlib.figure import Figure
 
-    from .. import results
+    from mjxleg.sweeps import results
     lm = sc.model()
     chains = _chains(lm)
     shapes = list(runs["shape"]) if "shape" in runs.columns else _shape_of(runs, SHAPES)
     veh = results.load_histories(hist_dir, channels="vehicle_x")
     times = [t for t in SNAPSHOT_MS if t <= sc.duration * 1e3 + 1e-9]
-    fig, axes = plt.subplots(len(shapes), len(times), figsize=(2.0 * len(times), 2.6 * len(shapes)),
+    fig = Figure(figsize=(2.0 * len(times), 2.6 * len(shapes)))
+    axes = fig.subplots(len(shapes), len(times),
                              squeeze=False, sharex=True, sharey=True)
     for i, s in enumerate(shapes):
         t, xp = _xpos(hist_dir, i, lm.mj.nbody)
@@ -351,7 +353,7 @@ def plot_kinematics(hist_dir: Path, sc: Scenario, runs: pd.DataFrame, path: Path
             x0 = vx[k]
             for part, r in (("bumper", fe.bumper_radius), ("ble", fe.ble_radius), ("lbs", fe.lbs_radius)):
                 sb = 0.0 if part == "bumper" else getattr(fe, f"{part}_setback")
-                ax.add_patch(plt.Circle((x0 - sb - r, getattr(fe, f"{part}_height")), r, color="0.4"))
+                ax.add_patch(matplotlib.patches.Circle((x0 - sb - r, getattr(fe, f"{part}_height")), r, color="0.4"))
             zb = fe.ble_height + fe.ble_radius
             xb = x0 - fe.ble_setback - fe.ble_radius
             ax.plot([xb - 1.0, xb], [zb, zb], color="0.4", lw=2)
@@ -368,25 +370,23 @@ def plot_kinematics(hist_dir: Path, sc: Scenario, runs: pd.DataFrame, path: Path
                  "struck leg red, other leg blue", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
-    plt.close(fig)
     return path
 
 
 def plot_histories(full_dir: Path, sc: Scenario, full: pd.DataFrame, iso_dir: Path, iso: pd.DataFrame,
                    path: Path) -> Path:
     """Struck-leg time histories of the full body per shape: bone moments, ligament elongations, forces."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
-    from .. import results
-    from ..model import SECTIONS
+    from mjxleg.model.build import SECTIONS
+    from mjxleg.sweeps import results
     lm = sc.model()
     names = [n.lower() for n in lm.ligaments.names]
     lig_idx = {"mcl": names.index("amcl"), "acl": names.index("acl"), "pcl": names.index("pcl")}
     h = results.load_histories(full_dir, channels=list(HISTORY_CHANNELS))
     shapes = list(full["shape"])
-    fig, axes = plt.subplots(len(shapes), 4, figsize=(16, 2.8 * len(shapes)), squeeze=False, sharex=True)
+    fig = Figure(figsize=(16, 2.8 * len(shapes)))
+    axes = fig.subplots(len(shapes), 4, squeeze=False, sharex=True)
     for i, s in enumerate(shapes):
         hv = h[h["variant"] == i]
 
@@ -418,7 +418,6 @@ def plot_histories(full_dir: Path, sc: Scenario, full: pd.DataFrame, iso_dir: Pa
     fig.suptitle("Full-body pedestrian: struck-leg time histories (40 km/h)", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
-    plt.close(fig)
     return path
 
 

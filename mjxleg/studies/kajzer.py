@@ -26,9 +26,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .. import api, kajzer, published, results
-from .. import constants as C
-from .. import metrics as M
+from mjxleg import constants as C
+from mjxleg.injury import metrics as M
+from mjxleg.model import published
+from mjxleg.rigs import kajzer
+from mjxleg.sweeps import results, runner
 
 DESCRIPTION = ("Kajzer shearing/bending rigs at 20 and 40 km/h, friction and ligament-stiffness study, "
                "first rupture against seed 002 Table 2")
@@ -208,7 +210,7 @@ def run(out_dir: Path, *, quick: bool = False, chunk_size: int = 10) -> pd.DataF
     for side in sides:
         sc = kajzer.scenario(side, duration=duration, record=RECORD)
         d = out_dir / f"sweep_{side}_seed002"
-        df = api.sweep(sc, _grid(cs, eps0, ks), base=kajzer.base_params(), chunk_size=chunk_size, out_dir=d)
+        df = runner.sweep(sc, _grid(cs, eps0, ks), base=kajzer.base_params(), chunk_size=chunk_size, out_dir=d)
         sweeps[side] = df
         hists[(side, "seed002")] = _histories(d)
         frames.append(_summarise(df, cs, hists[(side, "seed002")], side, "seed002"))
@@ -233,7 +235,7 @@ def run(out_dir: Path, *, quick: bool = False, chunk_size: int = 10) -> pd.DataF
             for s in sides:
                 sc = kajzer.scenario(s, duration=duration, record=RECORD)
                 d = out_dir / f"sweep_{s}_fitted"
-                df = api.sweep(sc, _grid(cs, eps, ks), base=kajzer.base_params(), chunk_size=chunk_size, out_dir=d)
+                df = runner.sweep(sc, _grid(cs, eps, ks), base=kajzer.base_params(), chunk_size=chunk_size, out_dir=d)
                 hists[(s, "fitted")] = _histories(d)
                 summary = pd.concat([summary, _summarise(df, cs, hists[(s, "fitted")], s, "fitted")],
                                     ignore_index=True)
@@ -253,7 +255,7 @@ def run(out_dir: Path, *, quick: bool = False, chunk_size: int = 10) -> pd.DataF
 def _mcl_side(sweeps: dict) -> str:
     """The side whose 40 km/h bending test strains an MCL bundle most (of the five ligaments).
 
-    ``sweeps``: side -> the reference sweep's rows (``api.sweep`` output, edge-unit columns)."""
+    ``sweeps``: side -> the reference sweep's rows (``runner.sweep`` output, edge-unit columns)."""
     best, best_margin = None, -math.inf
     for side, df in sweeps.items():
         sel = df[(df["plate_free"] == 1.0) & np.isclose(df["speed_kmh"], 40.0)
@@ -301,9 +303,7 @@ def _print(summary, effects, timing, cal_rows) -> None:
 
 
 def _plots(summary: pd.DataFrame, hists: dict, out_dir: Path) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     t2 = published.seed002_table2()
     chans = [("impactor_force", "impact force [kN]", 1e-3), ("rig_shear", "shear D [mm]", 1e3),
@@ -316,7 +316,8 @@ def _plots(summary: pd.DataFrame, hists: dict, out_dir: Path) -> None:
                 if g.empty:
                     continue
                 w = t2[(t2["rig"] == rig) & (t2["speed_kmh"] == v)].iloc[0]
-                fig, axes = plt.subplots(1, 3, figsize=(15, 4))
+                fig = Figure(figsize=(15, 4))
+                axes = fig.subplots(1, 3)
                 is_ref = _is_reference(g)
                 for ax, (ch, label, fac) in zip(axes, chans):
                     for idx, r in g.iterrows():
@@ -343,4 +344,3 @@ def _plots(summary: pd.DataFrame, hists: dict, out_dir: Path) -> None:
                              f"{g['lig_rupture_strain_pct'].iloc[0]:.1f} % ({src}): {fr_txt} (dotted)")
                 fig.tight_layout()
                 fig.savefig(out_dir / f"histories_{side}_{src}_{rig}_{int(v)}kmh.png", dpi=90)
-                plt.close(fig)

@@ -1,15 +1,15 @@
-"""Study ``knee_criteria``: the (shear, bending) at which each knee ligament ruptures (issue 6).
+"""Study ``knee_criteria``: the (shear, bending) at which each knee ligament ruptures.
 
 Steps:
 
-1. Geometry (``mjxleg.knee_geometry``): the US 50th-male knee with seed 002's ligaments
+1. Geometry (``mjxleg.rigs.knee_geometry``): the US 50th-male knee with seed 002's ligaments
    (``wittek2000``).  For each ligament (ACL, PCL, LCL, MCL = the anterior MCL bundle, PMCL), each
    axial compression (0 and 3 mm) and each bending angle of the grid (-20 to +20 deg, valgus
    positive; rotation about the plateau under the lateral condyle for valgus, the medial one for
    varus), find every signed shear within +/-30 mm at which the ligament's strain ``L / l0 - 1``
    reaches the rupture strain of seed 002 (``LIG_RUPTURE_STRAIN``, 25 %).  Each root is checked
    against the closed form (``knee_geometry.critical_shear_exact``).
-2. Dynamic overlay (full mode only): Kajzer's shearing and bending rigs (``mjxleg.kajzer``) at 20
+2. Dynamic overlay (full mode only): Kajzer's shearing and bending rigs (``mjxleg.rigs.kajzer``) at 20
    and 40 km/h, struck on the lateral side (the design convention) and, mirrored, on the medial
    side, with seed 002's 25 % rupture strain and the default support stiffness (the ``kajzer``
    study calibrates it; this one does not).  At each ligament's rupture time the model's knee
@@ -34,9 +34,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .. import api, kajzer, results
-from .. import constants as C
-from .. import knee_geometry as G
+from mjxleg import constants as C
+from mjxleg.rigs import kajzer
+from mjxleg.rigs import knee_geometry as G
+from mjxleg.sweeps import results, runner
 
 DESCRIPTION = ("knee-ligament geometry: the shear at which ACL, PCL, LCL and MCL rupture vs knee bending "
                "(0/3 mm compression), with the Kajzer rig rupture points")
@@ -44,15 +45,15 @@ ANTHROPOMETRY = "us50m"
 LIGAMENT_SET = "wittek2000"
 CURVE_COLUMNS = ["ligament", "axial_compression_mm", "bending_deg", "critical_shear_mm"]
 BENDING_DEG = np.arange(-20.0, 20.0 + 0.5, 1.0)   # definition: bending grid, 1 deg steps over +/-20 deg
-COMPRESSIONS_M = (0.0, 0.003)                      # issue 6: axial knee compression 0 and 3 mm
-SHEAR_LIMIT_M = 0.030                              # issue 6: crossings within +/-30 mm
+COMPRESSIONS_M = (0.0, 0.003)                      # study brief: axial knee compression 0 and 3 mm
+SHEAR_LIMIT_M = 0.030                              # study brief: crossings within +/-30 mm
 BENDING_SEARCH_RAD = math.radians(45.0)            # definition: search range of the rupture bending at zero shear
 TABLE_BENDING_DEG = (-10.0, 0.0, 10.0)             # definition: bending angles tabulated in the summary
 ROOT_CHECK_TOL_M = 1e-7                            # definition: |numerical - closed-form root| allowed (m)
 DERIV_STEP_M = 1e-6                                # definition: finite-difference step of d strain / d shear
 SIDES = ("lateral", "medial")
 SPEEDS_KMH = (20.0, 40.0)
-DURATION_S = 0.050                                 # seed 002 / issue 4: 50 ms of the Kajzer tests
+DURATION_S = 0.050                                 # seed 002: 50 ms of the Kajzer tests
 RECORD = ("qpos", "lig_strain", "rig_shear", "rig_bending")
 OVERLAY_COLUMNS = ["impact_side", "setup", "speed_kmh", "ligament", "rupture_ms", "first_rupture", "shear_mm",
                    "bending_deg", "axial_compression_mm", "drawer_mm", "flexion_deg", "axial_rotation_deg",
@@ -141,7 +142,7 @@ def _dynamic(kg: G.KneeGeometry, out_dir: Path, eps: float, chunk_size: int) -> 
     for side in SIDES:
         sc = kajzer.scenario(side, duration=DURATION_S, record=RECORD, record_every=1, anthropometry=ANTHROPOMETRY)
         d = out_dir / f"sweep_{side}"
-        df = api.sweep(sc, grid, base=kajzer.base_params(), chunk_size=chunk_size, out_dir=d, progress=False)
+        df = runner.sweep(sc, grid, base=kajzer.base_params(), chunk_size=chunk_size, out_dir=d, progress=False)
         lm = sc.model()
         q_knee = np.array([lm.mj.jnt_qposadr[lm.mj.dof_jntid[i]] for i in lm.knee_dof])
         hist = results.load_histories(d)
@@ -242,7 +243,7 @@ MARKERS = {("lateral", "shearing"): "o", ("lateral", "bending"): "s", ("medial",
 
 
 def _plot(kg: G.KneeGeometry, cv: pd.DataFrame, overlay: pd.DataFrame, path: Path, quick: bool) -> None:
-    from .. import plots
+    from mjxleg.viz import plots
 
     plt = plots.pyplot()
     fig, ax = plt.subplots(figsize=(13, 6.5))

@@ -14,9 +14,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .. import api, paramsets, published
-from .. import params as P
-from ..scenario import Scenario
+from mjxleg.model import params as P
+from mjxleg.model import paramsets, published
+from mjxleg.model.scenario import Scenario
+from mjxleg.sweeps import runner
 
 DESCRIPTION = "isolated Chinese 50th-male limb, buttock mass 0-7 kg, Shape 1 front-end at 40 km/h (seed 004)"
 COLUMNS = ["butt_mass_kg", *published.SEED004_METRICS, "status"]
@@ -40,7 +41,7 @@ def render_plan(quick: bool = False):
 
 
 def run(out_dir: Path, *, quick: bool = False, chunk_size: int = 8) -> pd.DataFrame:
-    df = api.sweep(scenario(quick), {"butt_mass": masses(quick)}, chunk_size=chunk_size if not quick else 2)
+    df = runner.sweep(scenario(quick), {"butt_mass": masses(quick)}, chunk_size=chunk_size if not quick else 2)
     df.to_csv(out_dir / "summary.csv", index=False)
     df.to_parquet(out_dir / "summary.parquet", index=False)
     ref = published.seed004_tables()
@@ -65,21 +66,20 @@ def _print_table(comp: pd.DataFrame) -> None:
         print(comp[show].round(1).to_string(index=False))
         err = comp[[c for c in comp.columns if c.endswith("_relerr_pct")]].abs()
         moments = [f"{c}_relerr_pct" for c in published.SEED004_METRICS if c.endswith("_Nm")]
-        print(f"parameter set: {SCENARIO_SET} (mjxleg.paramsets; fitted to seed 004's full-body rows only)")
+        print(f"parameter set: {SCENARIO_SET} (mjxleg.model.paramsets; fitted to seed 004's full-body rows only)")
         print(f"mean |relative error| against Table A1 over all 10 metrics: {np.nanmean(err.to_numpy()):.0f} %")
         print(f"mean |relative error| over the 7 bone moments: {np.nanmean(err[moments].to_numpy()):.0f} %; "
               f"over the 3 ligament elongations: {np.nanmean(err.drop(columns=moments).to_numpy()):.0f} %")
 
 
 def _plot(df: pd.DataFrame, ref: pd.DataFrame, path: Path) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     groups = [("Femur moments [N m]", published.SEED004_METRICS[0:3]),
               ("Tibia moments [N m]", published.SEED004_METRICS[6:10]),
               ("Ligament elongation [mm]", published.SEED004_METRICS[3:6])]
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.5))
+    fig = Figure(figsize=(15, 4.5))
+    axes = fig.subplots(1, 3)
     for ax, (title, cols) in zip(axes, groups):
         for i, col in enumerate(cols):
             c = f"C{i}"
@@ -93,4 +93,3 @@ def _plot(df: pd.DataFrame, ref: pd.DataFrame, path: Path) -> None:
     fig.suptitle("Isolated limb, Shape 1 front-end, 40 km/h: mjxleg vs seed 004 Table A1")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)

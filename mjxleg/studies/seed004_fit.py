@@ -2,13 +2,13 @@
 
 **The fit.** Our full-body pedestrian (``setup="full_body"``, Chinese 50th male) is struck by the
 Shape 1 and Shape 2 front-ends at 40 km/h.  Its free inputs are fitted, by
-``mjxleg.lsq.calibrate_batched`` (the calibration API's batched least squares), to the ``full`` rows
+``mjxleg.calibration.lsq.calibrate_batched`` (the calibration API's batched least squares), to the ``full`` rows
 of seed 004 Tables A1 and A2 and to nothing else (``reference_rows``):
 
 * free (``FREE``, the inputs marked ASSUMPTION that the references identify): the force scales of the
   bumper, BLE and lower-stiffener characteristics, shared by every shape (seed 004 Sec. 2.2 scaled
   Shape 2 from Shape 1 "to maintain the equivalent front-end stiffness"), and the flexural-rigidity
-  scale of both long bones (EI is unsourced, sources.md);
+  scale of both long bones (EI is unsourced: docs/references.md);
 * compared (``FIT_METRICS``): the 7 bone moments of both shapes (14 numbers).  The MCL, ACL and
   PCL elongations are reported but not fitted.  Seed 004 says its full-body ligaments ruptured
   (Sec. 4.1: "the ligament is broken like the full body"; the MCL "breaks ... at 20 ms" in Shape 1
@@ -45,11 +45,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .. import api, buttock, paramsets, published, results, rollout
-from .. import constants as C
-from .. import params as P
-from ..lsq import calibrate_batched
-from ..scenario import Scenario
+from mjxleg import constants as C
+from mjxleg import rollout
+from mjxleg.calibration.lsq import calibrate_batched
+from mjxleg.model import data, paramsets, published
+from mjxleg.model import params as P
+from mjxleg.model.scenario import Scenario
+from mjxleg.rigs import buttock
+from mjxleg.sweeps import results, store
 
 DESCRIPTION = ("fit front-end force scales and bone EI to seed 004's full-body peaks (Tables A1/A2, Full); "
                "predict the isolated limb and the optimal buttock masses")
@@ -126,12 +129,12 @@ def fit(table: pd.DataFrame | None = None, *, quick: bool = False, verbose: bool
 
 
 def _table_digest() -> str:
-    path = published.ASSET_DIR / "seed004_tables_A1_A2.csv"
+    path = data.path("seed004_tables_A1_A2.csv")
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def param_set_of(r, quick: bool) -> paramsets.ParamSet:
-    rev, dirty = api.git_revision()
+    rev, dirty = store.git_revision()
     defaults = P.default_params("shape1", paramsets.ASSUMED)
     entries = tuple(paramsets.Entry(
         name=n, value=round(float(r.values[n]), 6), unit=UNITS[n], scope=SCOPES[n],
@@ -140,15 +143,15 @@ def param_set_of(r, quick: bool) -> paramsets.ParamSet:
         for n in FREE)
     prov = {
         "reference": "seed 004 (Ma et al. 2020) Tables A1 (shape1) and A2 (shape2), rows model = 'full' "
-                     "(assets/seed004_tables_A1_A2.csv)",
+                     "(mjxleg/model/data/seed004_tables_A1_A2.csv)",
         "reference_sha256": _table_digest(),
         "columns": list(FIT_METRICS),
         "columns_not_fitted": {m: "seed 004 reads it at the rupture of its FE ligament (Sec. 4.1); our "
                                   "intact ligaments cannot reach it" for m in UNFITTED_METRICS},
         "cases": list(FIT_SHAPES),
         "loss": "mean squared relative residual (m - ref) / |ref| over cases x columns (mse_rel)",
-        "method": "mjxleg.lsq.calibrate_batched: scipy.optimize.least_squares (trf) in log coordinates, forward "
-                  f"differences (relative step {FD_STEP}) in one batched rollout per evaluation",
+        "method": "mjxleg.calibration.lsq.calibrate_batched: scipy.optimize.least_squares (trf) in log coordinates, "
+                  f"forward differences (relative step {FD_STEP}) in one batched rollout per evaluation",
         "rupture": f"off in the fit: lig_rupture_strain = {RUPTURE_OFF_STRAIN}",
         "scenario": repr(scenario(quick)),
         "starts": [[float(v) for v in row] for row in r.start_values],
@@ -281,9 +284,10 @@ def predictions(iso: pd.DataFrame, fb: pd.DataFrame, tab: pd.DataFrame) -> pd.Da
 
 
 def _plot(fitdf: pd.DataFrame, iso: pd.DataFrame, tab: pd.DataFrame, path: Path) -> None:
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
-    fig, axes = plt.subplots(1, 2, figsize=(12, 5.5))
+    fig = Figure(figsize=(12, 5.5))
+    axes = fig.subplots(1, 2)
     for ax, kind in zip(axes, ("moment", "elongation")):
         sel = fitdf[fitdf["metric"].str.contains(kind)]
         for fitted, marker, label in ((True, "o", "full body, fitted"), (False, "x", "full body, not fitted")):
@@ -309,7 +313,6 @@ def _plot(fitdf: pd.DataFrame, iso: pd.DataFrame, tab: pd.DataFrame, path: Path)
     fig.suptitle("Calibrated set seed004_fullbody against seed 004 Tables A1/A2 (Shapes 1 and 2)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def _print(r, fitdf: pd.DataFrame, pred: pd.DataFrame, fb: pd.DataFrame, wall: float) -> None:
