@@ -17,7 +17,7 @@ import pytest
 
 import mjxleg
 from mjxleg import rollout
-from mjxleg.sweeps import results, runner, store
+from mjxleg.sweeps import results, runner
 from mjxleg.sweeps.config import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -26,16 +26,38 @@ N_VARIANTS, N_CHUNKS = 12, 3
 START_TIMEOUT_S = 300      # a fresh process imports and compiles (about 40 s cold, ~10 s from the JAX cache)
 
 
-def sweep_cmd(out: Path) -> list[str]:
-    return [sys.executable, "-m", "mjxleg.cli", "sweep", str(CONFIG), "--out", str(out)]
+WRITE_HOLD_S = 3.0         # the killed run holds each chunk this long between its temporary file and its rename
+
+# The killed run: ``mjxleg sweep`` with the rename of each chunk file held back, so the kill lands mid-chunk.
+# The hold is this test's own: it wraps the ``os`` the sweep store renames with, in the child process only.
+SLOW_SWEEP = f"""
+import os, sys, time
+from mjxleg import cli
+from mjxleg.sweeps import store
+
+class _SlowRename:
+    def __getattr__(self, name):
+        return getattr(os, name)
+
+    def replace(self, src, dst):
+        if str(dst).endswith(".parquet") and os.path.basename(os.path.dirname(dst)) == "chunks":
+            time.sleep({WRITE_HOLD_S})
+        os.replace(src, dst)
+
+store.os = _SlowRename()
+sys.exit(cli.main(sys.argv[1:]))
+"""
+
+
+def sweep_cmd(out: Path, slow: bool = False) -> list[str]:
+    head = [sys.executable, "-c", SLOW_SWEEP] if slow else [sys.executable, "-m", "mjxleg.cli"]
+    return [*head, "sweep", str(CONFIG), "--out", str(out)]
 
 
 def test_sigkill_mid_chunk_then_resume_equals_uninterrupted(tmp_path):
     killed = tmp_path / "killed"
     chunks = killed / "chunks"
-    # hold each chunk for 3 s between its temporary file and its rename, so the kill lands mid-chunk
-    env = dict(os.environ, **{store.WRITE_DELAY_ENV: "3"})
-    proc = subprocess.Popen(sweep_cmd(killed), env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT)
+    proc = subprocess.Popen(sweep_cmd(killed, slow=True), stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT)
     try:
         deadline = time.time() + START_TIMEOUT_S
         while True:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
 
@@ -15,7 +14,7 @@ from mjxleg.model import params as P
 from mjxleg.model.scenario import Scenario
 from mjxleg.sweeps import config as config_lib
 from mjxleg.sweeps.chunks import _check_plan, _float_columns, _grid_columns, _local_chunks
-from mjxleg.sweeps.store import WRITE_DELAY_ENV, _plan_fingerprint, _SweepDir
+from mjxleg.sweeps.store import _plan_fingerprint, _SweepDir
 
 
 # ----------------------------------------------------------------------------------------------
@@ -83,7 +82,6 @@ def sweep(scenario: Scenario | None, grid, *, chunk_size: int = DEFAULT_CHUNK, b
     executor = "in-process" if client is None else f"dask {getattr(client.scheduler, 'address', client)}"
     if store is not None:
         store.open(_plan_fingerprint(scenario, cols, base, chunk_size), config, executor)
-    delay = float(os.environ.get(WRITE_DELAY_ENV, "0") or 0)
     frames: dict[int, pd.DataFrame] = {}
     counts: dict[str, int] = {}
     try:
@@ -112,7 +110,7 @@ def sweep(scenario: Scenario | None, grid, *, chunk_size: int = DEFAULT_CHUNK, b
         try:
             for ci, df, hist in results_it:
                 if store is not None:
-                    store.write(ci, df, hist, delay)
+                    store.write(ci, df, hist)
                 if collect:
                     frames[ci] = df
                 for k, c in df["status"].map(_status_key).value_counts().items():

@@ -11,7 +11,6 @@ import platform
 import socket
 import subprocess
 import sys
-import time
 import warnings
 from pathlib import Path
 from typing import Mapping
@@ -32,7 +31,6 @@ VERSIONED_PACKAGES = ("mjxleg", "jax", "jaxlib", "mujoco", "mujoco-mjx", "numpy"
                       "dask", "distributed", "tqdm")
 # test hook: seconds to wait between writing a chunk's temporary file and renaming it into place,
 # so a test can SIGKILL a sweep with a half-finished chunk on disk
-WRITE_DELAY_ENV = "MJXLEG_TEST_WRITE_DELAY_S"
 
 
 def package_versions() -> dict:
@@ -97,15 +95,13 @@ def _fsync_dir(path: Path) -> None:
         os.close(fd)
 
 
-def _write_atomic(df: pd.DataFrame, path: Path, delay: float = 0.0) -> None:
+def _write_atomic(df: pd.DataFrame, path: Path) -> None:
     """Write ``df`` to ``path`` so that ``path`` is either absent or complete, even under ``kill -9``."""
     tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
     with open(tmp, "wb") as f:
         df.to_parquet(f, index=False)
         f.flush()
         os.fsync(f.fileno())
-    if delay > 0:
-        time.sleep(delay)
     os.replace(tmp, path)
     _fsync_dir(path.parent)
 
@@ -237,10 +233,10 @@ class _SweepDir:
         self.info = info
         _write_json_atomic(info, self.run_json)
 
-    def write(self, ci: int, df: pd.DataFrame, hist: pd.DataFrame | None, delay: float = 0.0) -> None:
+    def write(self, ci: int, df: pd.DataFrame, hist: pd.DataFrame | None) -> None:
         if self.histories is not None and hist is not None:
             _write_atomic(hist, self.history_path(ci))
-        _write_atomic(df, self.chunk_path(ci), delay)   # the summary chunk is the "done" mark: last
+        _write_atomic(df, self.chunk_path(ci))   # the summary chunk is the "done" mark: last
 
     def finish(self, counts: dict) -> None:
         self.info["finished"] = {"at": _now(), "status_counts": counts}
