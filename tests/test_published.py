@@ -1,4 +1,8 @@
-"""The transcriptions of seed 004 in mjxleg/model/data/ (Tables A1/A2 and Fig. 14), checked against the seed text."""
+"""The transcriptions of seed 004 in mjxleg/model/data/ (Tables A1/A2 and Fig. 14), checked against the seed text.
+
+The seed text is the verbatim excerpt ``tests/data/seed004_appendix.txt`` (Secs. 4.1 and 4.2 and the Appendix of
+Ma et al. 2020, docs/references.md), which the repository carries, so these checks run on a clean clone.
+"""
 
 import re
 from pathlib import Path
@@ -9,14 +13,13 @@ import pytest
 from mjxleg import constants
 from mjxleg.model import published
 
-SEED_DIR = Path(__file__).resolve().parents[1].parent / "shared" / "seeds"  # ../shared/seeds of the checkout
+SEED004_EXCERPT = Path(__file__).resolve().parent / "data" / "seed004_appendix.txt"
 
 
 def _seed004_text():
-    files = sorted(SEED_DIR.glob("004_*.txt"))
-    if not files:
-        pytest.skip(f"seed 004 text not found in {SEED_DIR} (clean clone without shared/)")
-    return " ".join(files[0].read_text(encoding="utf-8").split())  # one line, single spaces
+    """The excerpt without its '#' header lines, on one line with single spaces."""
+    lines = SEED004_EXCERPT.read_text(encoding="utf-8").splitlines()
+    return " ".join(" ".join(ln for ln in lines if not ln.startswith("#")).split())
 
 
 def test_seed004_tables_transcription():
