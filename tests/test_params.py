@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -36,13 +38,36 @@ def test_good_overrides_are_applied():
     np.testing.assert_allclose(float(p.bumper_height), 0.5, rtol=1e-6)
 
 
-def test_range_ends_inclusive_where_declared():
-    lo, hi, _, incl = RANGES["butt_mass"]
-    assert incl
-    make_params({"butt_mass": lo})
-    make_params({"butt_mass": hi})
-    make_params({"lig_stiffness_scale": RANGES["lig_stiffness_scale"][0]})
-    make_params({"lig_stiffness_scale": RANGES["lig_stiffness_scale"][1]})
+# The documented ranges (mjxleg/model/params.py RANGES), written out by hand: (low, high, unit, ends inclusive).
+DOCUMENTED_RANGES = {"butt_mass": (0.0, 60.0, "kg", True), "lig_stiffness_scale": (0.05, 20.0, "1", True),
+                     "speed": (0.0, 30.0, "m/s", False), "lig_rupture_strain": (0.01, 2.0, "1", True)}
+OUTSIDE = 1e-6   # relative step just outside a range end
+
+
+# lig_rupture_strain's closed low end 0.01 is rejected today: Params stores the value as float32
+# (0.0099999998 < 0.01) and validate compares that with the float64 end.
+FLOAT32_END_BUG = pytest.mark.xfail(strict=True, raises=ParamError,
+                                    reason="closed range end not representable in float32 is rejected")
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=FLOAT32_END_BUG) if n == "lig_rupture_strain" else n
+                                  for n in sorted(DOCUMENTED_RANGES)])
+def test_range_ends_are_the_documented_ones(name):
+    """Each end of the hand-written range: accepted if the range is closed there (the low end of speed is
+    open), and a value ``OUTSIDE`` beyond it is rejected with the documented range in the message."""
+    lo, hi, unit, incl = DOCUMENTED_RANGES[name]
+    assert RANGES[name] == (lo, hi, unit, incl)
+    allowed = re.escape(f"[{lo:g}, {hi:g}] {unit}" if incl else f"({lo:g}, {hi:g}] {unit}")
+    make_params({name: hi})
+    if incl:
+        make_params({name: lo})
+    else:
+        with pytest.raises(ParamError, match=rf"{name}.*{allowed}"):
+            make_params({name: lo})
+    below = lo - OUTSIDE * max(abs(lo), 1.0)
+    for bad in (below, hi * (1 + OUTSIDE)):
+        with pytest.raises(ParamError, match=rf"{name}.*{allowed}"):
+            make_params({name: bad})
 
 
 def test_good_batched_arrays_pass():
