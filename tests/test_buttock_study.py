@@ -15,8 +15,23 @@ from mjxleg.studies import STUDIES
 from mjxleg.studies import buttock_mass as bm
 
 
-def test_registered():
-    assert "buttock_mass" in STUDIES
+def test_plan_is_seed004s_grid():
+    """The plan against the seed 004 tables in the package data, read here straight from the CSV files:
+    the masses are the isolated rows of Tables A1/A2 (0-7 kg, every mass in both shapes), the shapes and their
+    order are Fig. 14's, every published optimal mass lies within the calibration bounds, and the study is
+    registered under its name."""
+    import pandas as pd
+
+    from mjxleg.model import data
+    tab = pd.read_csv(data.path("seed004_tables_A1_A2.csv"), comment="#")
+    iso = tab[tab["model"] == "isolated"]
+    for shape in ("shape1", "shape2"):
+        assert iso.loc[iso["shape"] == shape, "butt_mass_kg"].tolist() == bm.MASSES.tolist()
+    fig14 = pd.read_csv(data.path("seed004_fig14_optimal_mass.csv"), comment="#")
+    assert list(bm.SHAPES) == fig14["shape"].tolist()
+    lo, hi = bm.MASS_BOUNDS
+    assert ((fig14["optimal_mass_kg"] >= lo) & (fig14["optimal_mass_kg"] <= hi)).all()
+    assert STUDIES["buttock_mass"] is bm
 
 
 def test_grid_rows_carry_each_shapes_front_end():
