@@ -7,8 +7,11 @@ recorded history, used to check the streaming forms and for post-processing.
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 import numpy as np
+
+from mjxleg.errors import ParamError
 
 
 def update_peak(prev, x):
@@ -128,6 +131,39 @@ def rupture_time_of_history(t: np.ndarray, strain: np.ndarray, rupture_strain: f
 
 
 # ---- SAE J211/1 channel frequency class filter -------------------------------------------------
+# SAE J211/1 (2014) Appendix C: the filter's design frequency is 2.0775 CFC (Hz).
+J211_DESIGN_RATIO = 2.0775
+# The bilinear prewarp tan(wd dt / 2) is finite and positive only for a design frequency below the
+# Nyquist frequency fs / 2, so the sampling rate must exceed 2 * 2.0775 CFC = 4.155 CFC.
+J211_MIN_FS_RATIO = 2.0 * J211_DESIGN_RATIO
+
+
+def _check_cfc_dt(cfc, dt) -> tuple:
+    """``(cfc, dt)`` as floats after checking both are finite and > 0 and ``1 / dt`` exceeds 4.155 CFC."""
+    vals = []
+    for name, v, what in (("cfc", cfc, "channel frequency class (Hz), e.g. 60, 180, 600, 1000"),
+                          ("dt", dt, "sample interval (s)")):
+        allowed = f"a finite number > 0, the {what}"
+        if isinstance(v, (bool, np.bool_, str, bytes)) or v is None or isinstance(v, jax.core.Tracer):
+            raise ParamError(f"{name} must be {allowed} (a concrete Python or numpy number), got {v!r}")
+        try:
+            f = float(v)
+        except (TypeError, ValueError):
+            raise ParamError(f"{name} must be {allowed}, got {v!r}") from None
+        if not (np.isfinite(f) and f > 0.0):
+            raise ParamError(f"{name} must be {allowed}, got {f!r}")
+        vals.append(f)
+    cfc, dt = vals
+    fs_min = J211_MIN_FS_RATIO * cfc
+    if not 1.0 / dt > fs_min:
+        raise ParamError(
+            f"dt = {dt:g} s (sampling rate {1.0 / dt:g} Hz) is too coarse for CFC {cfc:g}: the SAE J211/1 design "
+            f"frequency {J211_DESIGN_RATIO:g} * CFC = {J211_DESIGN_RATIO * cfc:g} Hz must be below the Nyquist "
+            f"frequency 1 / (2 dt): the minimum sampling rate 1 / dt is {J211_MIN_FS_RATIO:g} * CFC = {fs_min:g} Hz "
+            f"(exclusive; dt < {1.0 / fs_min:g} s)")
+    return cfc, dt
+
+
 def cfc_coefficients(cfc: float, dt: float):
     """Second-order Butterworth coefficients of an SAE J211/1 CFC filter (Appendix C).
 
@@ -135,9 +171,14 @@ def cfc_coefficients(cfc: float, dt: float):
     (``a[0] = 1``) for one pass.  Run forward and backward (``cfc_filter``) it is the phaseless
     4-pole filter of the standard.
 
+    Raises:
+      ParamError: ``cfc`` or ``dt`` not finite and > 0, or a sampling rate ``1 / dt`` not above
+        ``J211_MIN_FS_RATIO * cfc`` (4.155 CFC: the design frequency must be below the Nyquist frequency).
+
     Reference: SAE J211/1 (2014), Instrumentation for impact test, Appendix C.
     """
-    wd = 2.0 * np.pi * cfc * 2.0775
+    cfc, dt = _check_cfc_dt(cfc, dt)
+    wd = 2.0 * np.pi * cfc * J211_DESIGN_RATIO
     wa = np.tan(wd * dt / 2.0)
     den = 1.0 + np.sqrt(2.0) * wa + wa * wa
     a0 = wa * wa / den
@@ -150,18 +191,45 @@ def cfc_filter(x, cfc: float, dt: float, axis: int = -1):
     """Phaseless SAE J211/1 CFC filter of ``x`` sampled every ``dt`` seconds (forward + backward pass).
 
     Args:
-      x: signal (any shape; filtered along ``axis``).
-      cfc: channel frequency class, e.g. 60, 180, 600, 1000.
-      dt: sample interval (s); J211 asks for a sample rate of at least 10x the CFC.
+      x: real signal (any shape with at least one sample along ``axis``; filtered along ``axis``).  An
+        integer (or unsigned) array is converted to JAX's default float dtype (float32 unless x64 is
+        enabled) before filtering; boolean, complex and non-numeric input is rejected.
+      cfc: channel frequency class (Hz), finite and > 0, e.g. 60, 180, 600, 1000.  A Python or numpy number.
+      dt: sample interval (s), finite and > 0, with ``1 / dt > 4.155 cfc`` (``J211_MIN_FS_RATIO``; the
+        filter design needs ``2.0775 cfc < 1 / (2 dt)``).  J211 asks for a sample rate of at least 10x the CFC.
+      axis: the time axis.
 
     Returns:
       The filtered signal, same shape.  Differentiable (a ``lax.scan`` recursion), zero initial
-      conditions on each pass.
-    """
-    import jax
+      conditions on each pass; jit-able with ``x`` traced (``cfc``, ``dt`` and ``axis`` static).
 
+    Raises:
+      ParamError: a bad ``cfc`` or ``dt`` (see ``cfc_coefficients``), ``axis`` out of range, no samples along
+        ``axis``, a non-real dtype, or a NaN or infinite sample.  The sample values are checked only when ``x``
+        is concrete: inside a trace (``jit``, ``grad``, ``vmap``) they are not known and are not checked.
+    """
     b, a = cfc_coefficients(cfc, dt)
-    x = jnp.moveaxis(jnp.asarray(x), axis, 0)
+    allowed = "a real (float or int) array with at least 1 sample along axis, finite"
+    try:
+        x = jnp.asarray(x)
+    except (TypeError, ValueError):
+        raise ParamError(f"x must be {allowed}, got {type(x).__name__} {x!r:.60}") from None
+    if x.dtype.kind in "iu":
+        x = x.astype(jax.dtypes.canonicalize_dtype(float))  # explicit: ints are filtered as the default float dtype
+    elif x.dtype.kind != "f":
+        raise ParamError(f"x must be {allowed}, got dtype {x.dtype}")
+    if x.ndim == 0:
+        raise ParamError(f"x must be {allowed}, got a 0-d array (one value, no time axis)")
+    if isinstance(axis, (bool, np.bool_)) or not isinstance(axis, (int, np.integer)) or not -x.ndim <= axis < x.ndim:
+        raise ParamError(f"axis must be an int in [{-x.ndim}, {x.ndim - 1}] for x of shape {x.shape}, got {axis!r}")
+    if x.shape[axis] == 0:
+        raise ParamError(f"x must be {allowed}; got shape {x.shape}, no samples along axis {axis}")
+    if not isinstance(x, jax.core.Tracer):
+        finite = np.isfinite(np.asarray(x))
+        if not finite.all():
+            idx = tuple(int(i[0]) for i in np.nonzero(~finite))
+            raise ParamError(f"x must be {allowed}: no NaN or inf, got {float(np.asarray(x)[idx])!r} at index {idx}")
+    x = jnp.moveaxis(x, axis, 0)
 
     def one_pass(sig):
         def step(c, xn):
