@@ -11,7 +11,9 @@ import math
 
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
+from mjxleg.errors import ParamError
 from mjxleg.injury import metrics as M
 from mjxleg.sweeps import results
 
@@ -241,3 +243,19 @@ def test_status_inf_rupture_time_is_ok():
     m = _ok_metrics()
     m["acl_rupture_time"] = float("inf")   # never ruptured
     assert results.status_of(m) == "ok"
+
+
+# ---------------------------------------------------------------------------
+# ligament_ais: seed 000 Table 1, slack ligaments and bad strains
+# ---------------------------------------------------------------------------
+
+def test_ligament_ais_slack_ligament_is_ais_1():
+    """A negative strain is a slack ligament (l < l0; strain_at_rupture_or_max gives -0.04 above): AIS 1, down
+    to the zero-length end -1 (LIG_STRAIN_MIN)."""
+    np.testing.assert_array_equal(M.ligament_ais(np.array([-0.04, -1.0, 0.0, 0.13, 0.25])), [1, 1, 1, 2, 3])
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf, -1.0001, [0.1, math.nan], "12 %", None])
+def test_ligament_ais_rejects_nan_inf_and_strain_below_minus_one(bad):
+    with pytest.raises(ParamError, match=r"strain must be a real number or array, finite and >= -1"):
+        M.ligament_ais(bad)

@@ -52,19 +52,40 @@ def update_soft_peak(acc, x, temperature):
     return jnp.logaddexp(acc, x / temperature)
 
 
+LIG_STRAIN_MIN = -1.0  # definition: strain = l / l0 - 1 >= -1 because a length l is >= 0
+
+
 def ligament_ais(strain):
     """AIS of a ligament from its peak strain (fraction), seed 000 Table 1 (after Butler et al. 1986).
 
     ``strain < 12 %``: 1 (the table's "0-1"); ``12 % <= strain <= 15 %``: 2; ``15 % < strain < 20 %``:
-    3 (the table's "3-"); ``strain >= 20 %``: 3.  Returns an int array of ``strain``'s shape; NaN gives -1.
+    3 (the table's "3-"); ``strain >= 20 %``: 3.  A negative strain is a slack ligament (shorter than its
+    rest length, as ``strain_at_rupture_or_max`` reports one that was never stretched taut): AIS 1.
+
+    Args:
+      strain: peak strain (1), a number or array, finite and ``>= LIG_STRAIN_MIN`` (-1: zero length).
+
+    Returns:
+      An int array of ``strain``'s shape.
+
+    Raises:
+      ParamError: a strain that is not a real number, NaN, infinite or below -1.
     """
     from mjxleg.constants import LIG_AIS_STRAIN
 
-    e = np.asarray(strain)
+    allowed = f"a real number or array, finite and >= {LIG_STRAIN_MIN:g} (strain = l / l0 - 1, 1)"
+    try:
+        e = np.asarray(strain)
+    except (TypeError, ValueError):
+        raise ParamError(f"strain must be {allowed}, got {strain!r}") from None
+    if e.dtype.kind not in "iuf":
+        raise ParamError(f"strain must be {allowed}, got {strain!r} (dtype {e.dtype})")
     e = e if np.issubdtype(e.dtype, np.floating) else e.astype(float)
+    bad = ~np.isfinite(e) | (e < LIG_STRAIN_MIN)
+    if np.any(bad):
+        raise ParamError(f"strain must be {allowed}, got {float(np.atleast_1d(e)[np.atleast_1d(bad)][0])!r}")
     lo, mid, _ = (e.dtype.type(float(c)) for c in LIG_AIS_STRAIN)  # a float32 0.12 is 12 %
-    ais = np.where(e < lo, 1, np.where(e <= mid, 2, 3))
-    return np.where(np.isnan(e), -1, ais).astype(int)
+    return np.where(e < lo, 1, np.where(e <= mid, 2, 3)).astype(int)
 
 
 def acceleration(v, v_prev, dt):
