@@ -142,3 +142,31 @@ def test_bad_input_names_the_argument_and_range(fn, argnames, bad):
         args[i] = bad
         with pytest.raises(ParamError, match=rf"{name} must be .*finite and >= 0"):
             fn(*args)
+
+
+@pytest.mark.parametrize("fn, args, names", [
+    (K.eevc_pass, (np.zeros(3), np.zeros(2), 0.0), r"shear_m \(3,\), bending_rad \(2,\), tibia_accel_ms2 \(\)"),
+    (K.flexpli_r127_pass, (np.zeros(3), 0.0, np.zeros((2, 1)), np.zeros(4)),
+     r"tibia_moment_Nm \(3,\), mcl_m \(\), acl_m \(2, 1\), pcl_m \(4,\)"),
+    (K.euroncap_knee_points, (np.zeros(2), np.zeros(3), 0.0), r"mcl_m \(2,\), acl_m \(3,\), pcl_m \(\)"),
+    (K.euroncap_points, (np.zeros(3), np.zeros(2), 0.0, 0.0),
+     r"tibia_moment_Nm \(3,\), mcl_m \(2,\), acl_m \(\), pcl_m \(\)"),
+    (K.eevc_pass, (jnp.zeros(3), jnp.zeros(2), 0.0), r"shear_m \(3,\), bending_rad \(2,\)"),
+])
+def test_shapes_that_do_not_broadcast_name_each_argument(fn, args, names):
+    """Mismatched array shapes raise ParamError naming every argument with its shape (not numpy's bare error)."""
+    with pytest.raises(ParamError, match=rf"must have shapes that broadcast together .*; got {names}"):
+        fn(*args)
+
+
+def test_at_the_limit_is_rounding_only():
+    """LIMIT_RTOL is 4 float64 units in the last place (8.9e-16): 13 * 1e-3 (1 ulp above 0.013) is at the R127
+    cruciate limit, but 1e-11 relative is a real difference: 22.0000000001 mm fails R127, 9.9999999999 mm ACL
+    is below the Euro NCAP 10 mm cap (the knee keeps its MCL points) and 10 * 1e-3 is at it."""
+    assert K.LIMIT_RTOL == pytest.approx(8.881784197001252e-16, rel=EXACT)
+    assert 13 * 1e-3 > CRU and bool(K.flexpli_r127_pass(100.0, 0.01, 13 * 1e-3, 13 * 1e-3))
+    assert not bool(K.flexpli_r127_pass(100.0, 22.0000000001e-3, 0.005, 0.005))
+    assert not bool(K.eevc_pass(6.0000000001e-3, 0.1, 100.0))
+    assert float(K.euroncap_knee_points(15e-3, 9.9999999999e-3, 1e-3)) == pytest.approx(0.5, abs=EXACT)
+    assert float(K.euroncap_knee_points(15e-3, 1e-3, 9.9999999999e-3)) == pytest.approx(0.5, abs=EXACT)
+    assert float(K.euroncap_knee_points(15e-3, 10 * 1e-3, 1e-3)) == 0.0

@@ -31,11 +31,15 @@ constants of ``mjxleg.constants`` (section "Regulation injury criteria"), each w
   criteria, limits or scoring, and no other source was read.
 
 "At the limit" passes for EEVC WG17 and R127 (their texts read "shall not exceed").  A value within
-``LIMIT_RTOL`` (relative) of a limit counts as at the limit, so that unit conversions (``22 * 1e-3
-!= 0.022`` in floating point) do not move a value across it.
+``LIMIT_RTOL`` of a limit, relative to the limit, counts as at the limit: ``LIMIT_RTOL`` is 4 units in
+the last place of a double (``4 * 2**-52``, about 8.9e-16, dimensionless), the rounding of a unit
+conversion of a few operations (``13 * 1e-3`` is one unit in the last place above ``0.013``), and
+nothing more: 9.9999999999 mm (1e-11 below 10 mm) is below 10 mm, 22.0000000001 mm is above 22 mm.
+A float32 value is rounded to float32 first (``float32(0.006)`` is 8.7e-9 above 6 mm and fails).
 
 Bad input (not a real number, NaN, infinite, negative) raises :class:`mjxleg.errors.ParamError`
-naming the argument and its allowed range.
+naming the argument and its allowed range; so do array arguments whose shapes do not broadcast
+together (the message names each argument and its shape).
 """
 
 from __future__ import annotations
@@ -49,7 +53,9 @@ import numpy as np
 from mjxleg import constants as C
 from mjxleg.errors import ParamError
 
-LIMIT_RTOL = 1e-9  # definition: relative tolerance of "at the limit" (floating-point unit conversions)
+# definition (dimensionless, relative to the limit): "at the limit" to the rounding of a unit conversion, 4 units in
+# the last place of a float64 (module docstring)
+LIMIT_RTOL = 4.0 * float(np.finfo(np.float64).eps)
 
 ArrayLike = Any  # float, numpy array or jax array
 
@@ -77,6 +83,17 @@ def _checked(name: str, x, unit: str):
         first = float(np.atleast_1d(vals)[np.atleast_1d(bad)][0])
         raise ParamError(f"{name} must be {allowed}, got {first!r}")
     return x if isinstance(x, jax.Array) else vals.astype(float)
+
+
+def _broadcast(**named):
+    """The broadcast shape of the checked arguments ``named``; ParamError naming each one's shape if none."""
+    shapes = {n: tuple(np.shape(v)) for n, v in named.items()}
+    try:
+        return np.broadcast_shapes(*shapes.values())
+    except ValueError:
+        got = ", ".join(f"{n} {s}" for n, s in shapes.items())
+        raise ParamError(f"{', '.join(shapes)} must have shapes that broadcast together (along each axis, "
+                         f"from the last, equal sizes or 1); got {got}") from None
 
 
 def _xp(*arrays):
@@ -109,7 +126,7 @@ def eevc_pass(shear_m: ArrayLike, bending_rad: ArrayLike, tibia_accel_ms2: Array
       Boolean, the broadcast shape of the inputs (numpy, or jax for a jax input).
 
     Raises:
-      ParamError: an input that is not a real number, or NaN, infinite or negative.
+      ParamError: an input that is not a real number, or NaN, infinite or negative; shapes that do not broadcast.
 
     Example:
       >>> bool(eevc_pass(0.006, 0.1, 1000.0))
@@ -118,6 +135,7 @@ def eevc_pass(shear_m: ArrayLike, bending_rad: ArrayLike, tibia_accel_ms2: Array
     s = _checked("shear_m", shear_m, "m")
     b = _checked("bending_rad", bending_rad, "rad")
     a = _checked("tibia_accel_ms2", tibia_accel_ms2, "m/s^2")
+    _broadcast(shear_m=s, bending_rad=b, tibia_accel_ms2=a)
     ok = (at_or_below(s, float(C.EEVC_KNEE_SHEAR_LIMIT)) & at_or_below(b, float(C.EEVC_KNEE_BENDING_LIMIT))
           & at_or_below(a, float(C.EEVC_TIBIA_ACCEL_LIMIT)))
     return _out(ok)
@@ -139,12 +157,13 @@ def flexpli_r127_pass(tibia_moment_Nm: ArrayLike, mcl_m: ArrayLike, acl_m: Array
       Boolean, the broadcast shape of the inputs.
 
     Raises:
-      ParamError: an input that is not a real number, or NaN, infinite or negative.
+      ParamError: an input that is not a real number, or NaN, infinite or negative; shapes that do not broadcast.
     """
     m = _checked("tibia_moment_Nm", tibia_moment_Nm, "N m")
     mcl = _checked("mcl_m", mcl_m, "m")
     acl = _checked("acl_m", acl_m, "m")
     pcl = _checked("pcl_m", pcl_m, "m")
+    _broadcast(tibia_moment_Nm=m, mcl_m=mcl, acl_m=acl, pcl_m=pcl)
     cru = float(C.R127_FLEXPLI_CRUCIATE_LIMIT)
     ok = (at_or_below(m, float(C.R127_FLEXPLI_TIBIA_MOMENT_LIMIT)) & at_or_below(mcl, float(C.R127_FLEXPLI_MCL_LIMIT))
           & at_or_below(acl, cru) & at_or_below(pcl, cru))
@@ -196,18 +215,23 @@ def euroncap_knee_points(mcl_m: ArrayLike, acl_m: ArrayLike, pcl_m: ArrayLike) -
     """Euro NCAP Flex-PLI knee points of one test point.
 
     ``0.5 * sliding_scale(MCL, 19, 22 mm)``, and zero when the ACL or the PCL elongation reaches
-    ``EURONCAP_FLEXPLI_CRUCIATE_CAP`` (10 mm; a value at 10 mm, to ``LIMIT_RTOL``, scores zero).
+    ``EURONCAP_FLEXPLI_CRUCIATE_CAP`` (10 mm; a value at 10 mm, to ``LIMIT_RTOL``, scores zero; 9.9999999999 mm
+    keeps the MCL points).
 
     Args:
       mcl_m, acl_m, pcl_m: peak elongations of the Flex-PLI knee ligaments (m, >= 0).
 
     Returns:
       Points in [0, ``EURONCAP_FLEXPLI_KNEE_POINTS``], the broadcast shape of the inputs.
+
+    Raises:
+      ParamError: an input that is not a real number, or NaN, infinite or negative; shapes that do not broadcast.
     """
     frac = sliding_scale(mcl_m, float(C.EURONCAP_FLEXPLI_MCL_HIGHER), float(C.EURONCAP_FLEXPLI_MCL_LOWER),
                          name="mcl_m", unit="m")
     acl = _checked("acl_m", acl_m, "m")
     pcl = _checked("pcl_m", pcl_m, "m")
+    _broadcast(mcl_m=frac, acl_m=acl, pcl_m=pcl)
     cap = float(C.EURONCAP_FLEXPLI_CRUCIATE_CAP) * (1.0 - LIMIT_RTOL)
     xp = _xp(frac, acl, pcl)
     intact = (acl < cap) & (pcl < cap)
@@ -230,10 +254,13 @@ def euroncap_points(tibia_moment_Nm: ArrayLike, mcl_m: ArrayLike, acl_m: ArrayLi
       Points, the broadcast shape of the inputs.
 
     Raises:
-      ParamError: an input that is not a real number, or NaN, infinite or negative.
+      ParamError: an input that is not a real number, or NaN, infinite or negative; shapes that do not broadcast.
 
     Example:
       >>> round(float(euroncap_points(311.0, 0.0205, 0.005, 0.006)), 9)   # half-way on both scales
       0.5
     """
-    return _out(euroncap_tibia_points(tibia_moment_Nm) + euroncap_knee_points(mcl_m, acl_m, pcl_m))
+    tibia = euroncap_tibia_points(tibia_moment_Nm)
+    knee = euroncap_knee_points(mcl_m, acl_m, pcl_m)
+    _broadcast(tibia_moment_Nm=tibia, mcl_m=mcl_m, acl_m=acl_m, pcl_m=pcl_m)
+    return _out(tibia + knee)
