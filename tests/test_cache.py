@@ -73,3 +73,17 @@ def test_cache_command_prints_and_clears(tmp_path, monkeypatch, capsys):
     assert "cleared" in capsys.readouterr().out and not root.exists()
     assert cli.main(["cache"]) == 0
     assert f"{root}: 0 files, 0.0 MB" in capsys.readouterr().out
+
+
+def test_unstamped_jax_entries_get_their_last_use(tmp_path):
+    """A folder filled while eviction was off: each JAX entry gets the 8-byte last-use stamp JAX's eviction
+    reads (its modification time, little-endian ns); an existing stamp is kept.  Exact."""
+    old = tmp_path / "k1-cache"
+    old.write_bytes(b"x")
+    os.utime(old, ns=(1_000_000_000_123, 1_000_000_000_123))
+    kept = tmp_path / "k2-cache"
+    kept.write_bytes(b"y")
+    (tmp_path / "k2-atime").write_bytes((7).to_bytes(8, "little"))
+    tracecache._stamp_last_use(tmp_path)
+    assert int.from_bytes((tmp_path / "k1-atime").read_bytes(), "little") == 1_000_000_000_123
+    assert int.from_bytes((tmp_path / "k2-atime").read_bytes(), "little") == 7

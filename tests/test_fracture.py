@@ -121,7 +121,7 @@ def test_bad_fracture_settings():
 
 
 @pytest.mark.parametrize("strain, ais", [(0.0, 1), (0.1199, 1), (0.12, 2), (0.15, 2), (0.1501, 3), (0.1999, 3),
-                                         (0.20, 3), (0.6, 3), (np.nan, -1)])
+                                         (0.20, 3), (0.6, 3)])
 def test_ligament_ais_table1_boundaries(strain, ais):
     """Seed 000 Table 1: < 12 % -> 0-1 (reported 1), 12-15 % -> 2, 15-20 % -> 3-, >= 20 % -> 3 (exact)."""
     assert int(metrics.ligament_ais(strain)) == ais

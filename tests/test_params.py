@@ -44,14 +44,7 @@ DOCUMENTED_RANGES = {"butt_mass": (0.0, 60.0, "kg", True), "lig_stiffness_scale"
 OUTSIDE = 1e-6   # relative step just outside a range end
 
 
-# lig_rupture_strain's closed low end 0.01 is rejected today: Params stores the value as float32
-# (0.0099999998 < 0.01) and validate compares that with the float64 end.
-FLOAT32_END_BUG = pytest.mark.xfail(strict=True, raises=ParamError,
-                                    reason="closed range end not representable in float32 is rejected")
-
-
-@pytest.mark.parametrize("name", [pytest.param(n, marks=FLOAT32_END_BUG) if n == "lig_rupture_strain" else n
-                                  for n in sorted(DOCUMENTED_RANGES)])
+@pytest.mark.parametrize("name", sorted(DOCUMENTED_RANGES))
 def test_range_ends_are_the_documented_ones(name):
     """Each end of the hand-written range: accepted if the range is closed there (the low end of speed is
     open), and a value ``OUTSIDE`` beyond it is rejected with the documented range in the message."""
@@ -68,6 +61,17 @@ def test_range_ends_are_the_documented_ones(name):
     for bad in (below, hi * (1 + OUTSIDE)):
         with pytest.raises(ParamError, match=rf"{name}.*{allowed}"):
             make_params({name: bad})
+
+
+@pytest.mark.parametrize("name", sorted(n for n in RANGES if RANGES[n][3]))
+def test_every_closed_end_is_accepted_as_float32(name):
+    """A closed end stored as float32, as Params stores it (0.01 -> 0.0099999998), is the end, not outside it.
+
+    Reference: RANGES; exact.  (lig_rupture_strain, the front-end scales and the fracture times were
+    rejected at their own ends before the ends were compared at the leaf's dtype.)"""
+    lo, hi, _, _ = RANGES[name]
+    validate(default_params().replace(**{name: np.float32(lo)}), hip_height=None)
+    validate(default_params().replace(**{name: np.float32(hi)}), hip_height=None)
 
 
 def test_good_batched_arrays_pass():

@@ -191,10 +191,15 @@ HIP_BOUNDED = ("bumper_height", "lbs_height")
 
 def _check_scalar(name: str, value, hip_height: float | None) -> None:
     lo, hi, unit, incl = RANGES[name]
-    arr = np.asarray(value, dtype=float)
+    src = np.asarray(value)
+    arr = src.astype(float)
     if name in HIP_BOUNDED and hip_height is not None:
         hi = min(hi, hip_height)
     allowed = f"{'[' if incl else '('}{lo:g}, {hi:g}] {unit}"
+    # the ends as a leaf of this dtype stores them: a closed end given as a float32 leaf (0.01 -> 0.00999999978)
+    # is the end, not below it
+    store = src.dtype if np.issubdtype(src.dtype, np.floating) else np.float64
+    lo, hi = float(np.asarray(lo, store)), float(np.asarray(hi, store))
     if not np.all(np.isfinite(arr)):
         raise ParamError(f"{name} must be finite, got {arr.ravel()[~np.isfinite(arr.ravel())][0]}; "
                          f"allowed range {allowed}")

@@ -90,6 +90,7 @@ def enable_caches(path: str | os.PathLike | None = None, max_mb: float | None = 
         path.mkdir(parents=True, exist_ok=True)
     except OSError:  # a read-only home: run without the caches
         return None
+    _stamp_last_use(path)
     jax.config.update("jax_compilation_cache_dir", str(path))
     jax.config.update("jax_persistent_cache_min_compile_time_secs", MIN_COMPILE_TIME_S)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
@@ -97,6 +98,23 @@ def enable_caches(path: str | os.PathLike | None = None, max_mb: float | None = 
     # so no process loads a half-written entry
     jax.config.update("jax_compilation_cache_max_size", int(max_mb * 2**20))
     return path
+
+
+JAX_ENTRY_SUFFIX, JAX_USE_SUFFIX = "-cache", "-atime"   # JAX's LRU cache: an entry and its last-use stamp
+
+
+def _stamp_last_use(path: Path) -> None:
+    """Give every JAX entry without a last-use stamp one (its modification time).
+
+    JAX writes the stamps only while eviction is on; a folder filled without it (an older mjxleg, or
+    ``jax_compilation_cache_max_size`` unset) holds entries without them, and JAX's eviction then fails
+    on each write ("Error writing persistent compilation cache entry").  The stamp is the 8-byte
+    little-endian nanosecond time JAX itself writes."""
+    for entry in path.glob(f"*{JAX_ENTRY_SUFFIX}"):
+        stamp = entry.with_name(entry.name[: -len(JAX_ENTRY_SUFFIX)] + JAX_USE_SUFFIX)
+        if not stamp.exists():
+            with contextlib.suppress(OSError):  # removed meanwhile, or a read-only cache
+                stamp.write_bytes(entry.stat().st_mtime_ns.to_bytes(8, "little"))
 
 
 def _files(root: Path) -> list[Path]:

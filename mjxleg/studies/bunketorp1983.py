@@ -219,7 +219,7 @@ def _summary(df: pd.DataFrame, fit: dict, roles: dict, accel: dict | None = None
         for lig in LIGAMENTS:
             row[f"{lig}_strain_pct"] = r[f"{lig}_strain_pct"]
         for lig in LIGAMENTS:
-            row[f"{lig}_ais"] = int(M.ligament_ais(r[f"{lig}_strain_pct"] / 100.0))
+            row[f"{lig}_ais"] = _ais(r[f"{lig}_strain_pct"])
         # the fracture columns come from the rollout's fracturable joints (absent with fracture "none")
         row["tibia_fractured"] = bool(r["tibia_fractured"]) if "tibia_fractured" in r.index else False
         row["fracture_time_ms"] = float(r["tibia_fracture_time_ms"]) if "tibia_fracture_time_ms" in r.index \
@@ -235,7 +235,7 @@ def _summary(df: pd.DataFrame, fit: dict, roles: dict, accel: dict | None = None
         for lig in LIGAMENTS:
             row[f"{lig}_strain_seed_pct"] = t[f"{lig}_strain_seed_pct"]
         for lig in LIGAMENTS:
-            row[f"{lig}_ais_seed"] = int(M.ligament_ais(t[f"{lig}_strain_seed_pct"] / 100.0))
+            row[f"{lig}_ais_seed"] = _ais(t[f"{lig}_strain_seed_pct"])
         for lig in LIGAMENTS:
             row[f"{lig}_ais_tests"] = _codes(tests, name, f"{lig}_ais")
         row["condyle_lateral_ais_tests"] = _codes(tests, name, "condyle_lateral_ais")
@@ -327,6 +327,12 @@ def _curves(fit: dict) -> pd.DataFrame:
             rows += [{"characteristic": name, "curve": which, "point": i, "penetration_mm": 1e3 * c[0, i],
                       "force_kN": 1e-3 * c[1, i]} for i in range(c.shape[1])]
     return pd.DataFrame(rows)
+
+
+def _ais(strain_pct) -> int | None:
+    """AIS of a ligament strain in %, or None (an empty cell) when the variant gave no strain (NaN: its
+    status says why), so one failed variant does not stop the study."""
+    return int(M.ligament_ais(strain_pct / 100.0)) if math.isfinite(strain_pct) else None
 
 
 def _series(hist: pd.DataFrame, variant: int, channel: str, index: int = 0):

@@ -1,0 +1,133 @@
+"""Gradient check: ``jax.jacfwd`` through the full rollout against central finite differences.
+
+Run it in a process where float64 is on from the start (toggling x64 inside a process that has
+already run float32 JAX code is not supported by JAX)::
+
+    JAX_ENABLE_X64=1 python -m mjxleg.gradcheck --duration 0.05
+    JAX_ENABLE_X64=1 python -m mjxleg.gradcheck --rig          # the Kajzer bending rig
+    JAX_ENABLE_X64=1 python -m mjxleg.gradcheck --fracture     # through a fracturing rollout
+
+It prints a JSON object with the Jacobian, the finite differences and the relative errors.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+METRICS = ("soft_femur_up_moment", "soft_amcl_elongation")
+PARAMS = ("butt_mass", "lig_stiffness_scale")
+
+
+def _jacobian_check(sc, base, params, metrics, x0, rel_step) -> dict:
+    """jacfwd and central differences of ``metrics`` w.r.t. ``params`` at ``x0`` for one rollout."""
+    from mujoco import mjx
+
+    from mjxleg import rollout
+
+    lm = sc.model()
+    m0 = mjx.put_model(lm.mj, impl="jax")
+
+    def f(x):
+        p = base.replace(**{name: x[i] for i, name in enumerate(params)})
+        met, _ = rollout.run_one(lm, sc, m0, p)
+        return jnp.stack([met[k] for k in metrics])
+
+    x = jnp.asarray(x0, dtype=float)
+    fj = jax.jit(f)
+    y0 = fj(x)
+    J = np.asarray(jax.jit(jax.jacfwd(f))(x))
+    J_fd = np.zeros_like(J)
+    for j in range(len(x0)):
+        h = rel_step * float(x[j])
+        e = jnp.zeros(len(x0), x.dtype).at[j].set(h)
+        J_fd[:, j] = (np.asarray(fj(x + e)) - np.asarray(fj(x - e))) / (2 * h)
+    rel = np.abs(J - J_fd) / np.abs(J_fd)
+    return {"dtype": str(y0.dtype), "duration": sc.duration, "metrics": tuple(metrics), "params": tuple(params),
+            "x0": [float(v) for v in x0], "value": np.asarray(y0).tolist(),
+            "J": J.tolist(), "J_fd": J_fd.tolist(), "rel": rel.tolist()}
+
+
+def _one_record(sc_kw: dict):
+    import mjxleg
+
+    sc = mjxleg.Scenario(**sc_kw, record_every=1)
+    return mjxleg.Scenario(**sc_kw, record_every=sc.nstep)
+
+
+def check(duration: float = 0.015, x0=(2.0, 1.0), rel_step: float = 1e-4, damage_width: float = 0.02,
+          anthropometry: str = "us50m") -> dict:
+    """Jacobian of the smooth peaks ``METRICS`` w.r.t. ``PARAMS`` by jacfwd and by central differences.
+
+    Args:
+      duration: simulated time (s).  x0: the point (kg, -).  rel_step: FD step relative to x0.
+      damage_width: rupture-mask temperature (the wide value calibration starts from).
+
+    Returns:
+      dict with dtype, J (jacfwd), J_fd (central differences) and rel (elementwise |J - J_fd| / |J_fd|).
+    """
+    import mjxleg
+
+    sc = _one_record(dict(anthropometry=anthropometry, duration=duration))
+    base = jax.tree_util.tree_map(jnp.asarray, mjxleg.default_params()).replace(damage_width=damage_width)
+    return _jacobian_check(sc, base, PARAMS, METRICS, x0, rel_step)
+
+
+RIG_METRICS = ("soft_pmcl_rupture_time", "support_force")
+RIG_PARAMS = ("lig_rupture_strain", "support_stiffness")
+
+
+def check_kajzer(duration: float = 0.012, x0=(0.10, 3.78e4), rel_step: float = 1e-4,
+                 damage_width: float = 0.02) -> dict:
+    """The same check on the Kajzer bending rig at 40 km/h, medial impact (``mjxleg.rigs.kajzer``): the smooth
+    PMCL rupture time and the trochanter support peak w.r.t. the rupture strain and the screw stiffness,
+    the two quantities the study ``kajzer`` calibrates."""
+    from mjxleg.rigs import kajzer
+
+    sc = _one_record(dict(setup="kajzer", impact_side="medial", duration=duration))
+    base = jax.tree_util.tree_map(jnp.asarray, kajzer.rig_params("bending", 40.0)).replace(damage_width=damage_width)
+    return _jacobian_check(sc, base, RIG_PARAMS, RIG_METRICS, x0, rel_step)
+
+
+FRACTURE_METRICS = ("soft_tibia_up_moment", "tibia_min_alpha")
+FRACTURE_PARAMS = ("tibia_fracture_force_instant", "fracture_decay_time")
+
+
+def check_fracture(duration: float = 0.010, x0=(6000.0, 8e-3), rel_step: float = 1e-4, width: float = 5e-4) -> dict:
+    """The same check through a fracturing rollout (seed 000 force-duration criterion, ``mjxleg.physics.fracture``):
+    the isolated cn50m limb against Shape 1 at 40 km/h with a tibia floor force of 2 kN, so that the
+    tibia fractures at about 5 ms; the smooth tibia-up moment peak and the smallest tibia alpha w.r.t.
+    the force that breaks at once and the decay time Delta T.  ``width`` is the initiation-mask
+    temperature (a wide one, as calibration starts from)."""
+    import mjxleg
+
+    # on the assumed set: the 2 kN floor was chosen against its ~3.6 kN section loads (the calibrated
+    # front-end loads the tibia less; the check is of the gradients, not of the calibration)
+    sc = _one_record(dict(anthropometry="cn50m", duration=duration, fracture="force_duration", param_set="assumed"))
+    base = jax.tree_util.tree_map(jnp.asarray, mjxleg.default_params(param_set="assumed")).replace(
+        butt_mass=2.0, tibia_fracture_force=2000.0, fracture_width=width)
+    return _jacobian_check(sc, base, FRACTURE_PARAMS, FRACTURE_METRICS, x0, rel_step)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m mjxleg.gradcheck")
+    ap.add_argument("--duration", type=float, default=None, help="simulated time, s (default 0.015; rig 0.012)")
+    what = ap.add_mutually_exclusive_group()
+    what.add_argument("--rig", action="store_true", help="check the Kajzer bending rig (check_kajzer) instead")
+    what.add_argument("--fracture", action="store_true", help="check a fracturing rollout (check_fracture) instead")
+    args = ap.parse_args(argv)
+    fn = check_kajzer if args.rig else check_fracture if args.fracture else check
+    print(json.dumps(fn(**({} if args.duration is None else {"duration": args.duration}))))
+    return 0
+
+
+if __name__ == "__main__":
+    from mjxleg.entry import setup_process
+
+    setup_process()   # an entry point: the same caches as the mjxleg command
+    sys.exit(main())

@@ -1,0 +1,178 @@
+"""Injury metrics, one function each (SI units in, SI units out).
+
+The rollout carries the streaming form of each metric in its scan state (``update_*``), so full
+time histories are never needed for the summary; ``*_of_history`` are the same definitions on a
+recorded history, used to check the streaming forms and for post-processing.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+
+
+def update_peak(prev, x):
+    """Running peak of ``|x|``."""
+    return jnp.maximum(prev, jnp.abs(x))
+
+
+def update_peak_until_rupture(prev, x, damage):
+    """Running peak of ``x`` that stops growing once the ligament has ruptured.
+
+    Seed 004 reads ligament elongation "at the time of rupture occurring or maximum value
+    (ligament not rupture)".  With the smooth damage mask ``d`` in [0, 1] the peak grows by
+    ``(1 - d) * max(x - prev, 0)``: the maximum while intact (d = 0), frozen after rupture (d = 1).
+    Pass the damage of the *previous* step, so that the value at the rupture step itself counts
+    (as ``peak_until_rupture_of_history`` does).
+    """
+    return prev + (1.0 - damage) * jnp.maximum(x - prev, 0.0)
+
+
+def update_rupture_time(prev, peak_strain, rupture_strain, t):
+    """First time ``peak_strain >= rupture_strain`` (the hard event; ``inf`` until it happens)."""
+    return jnp.where((peak_strain >= rupture_strain) & jnp.isinf(prev), t, prev)
+
+
+def update_soft_rupture_time(acc, damage, dt):
+    """Smooth rupture time: the time integral of the intact fraction, ``sum dt (1 - damage)``.
+
+    With the sharp (reporting) rupture mask it equals ``min(t_rupture, duration)`` to within the
+    step; with a wide mask it is a differentiable function of the rupture strain and of every
+    parameter that moves the strain history, so ``mjxleg.calibrate`` can fit a rupture time.
+    """
+    return acc + dt * (1.0 - damage)
+
+
+def update_soft_peak(acc, x, temperature):
+    """Streaming log-sum-exp: ``temperature * acc`` after the last step is a smooth upper bound
+    of ``max x`` within ``temperature * log(nstep)``, with gradients spread over near-peak steps."""
+    return jnp.logaddexp(acc, x / temperature)
+
+
+def ligament_ais(strain):
+    """AIS of a ligament from its peak strain (fraction), seed 000 Table 1 (after Butler et al. 1986).
+
+    ``strain < 12 %``: 1 (the table's "0-1"); ``12 % <= strain <= 15 %``: 2; ``15 % < strain < 20 %``:
+    3 (the table's "3-"); ``strain >= 20 %``: 3.  Returns an int array of ``strain``'s shape; NaN gives -1.
+    """
+    from mjxleg.constants import LIG_AIS_STRAIN
+
+    e = np.asarray(strain)
+    e = e if np.issubdtype(e.dtype, np.floating) else e.astype(float)
+    lo, mid, _ = (e.dtype.type(float(c)) for c in LIG_AIS_STRAIN)  # a float32 0.12 is 12 %
+    ais = np.where(e < lo, 1, np.where(e <= mid, 2, 3))
+    return np.where(np.isnan(e), -1, ais).astype(int)
+
+
+def acceleration(v, v_prev, dt):
+    """Backward-difference acceleration (m/s^2) of a point from consecutive velocities."""
+    return (v - v_prev) / dt
+
+
+def knee_shear_and_bending(knee_qpos):
+    """Knee shear displacement (m, tibia +x relative to the femur) and bending angle (rad, valgus +).
+
+    ``knee_qpos`` is the 6 knee DOFs (slide x, y, z, hinge valgus, flexion, axial) of the tibia in
+    the femur frame; the valgus hinge turns about +y, which moves the ankle laterally (-x).
+    """
+    return knee_qpos[..., 0], knee_qpos[..., 3]
+
+
+def kajzer_shear_and_bending(pos, pos0, g):
+    """Leg shearing displacement D and bending angle beta of seed 002 Eqs. (1) and (2).
+
+    ``D = Y_P2 - Y_P3 - g sin(beta)``, ``beta = atan((Y_P1 - Y_P2) / (Z_P2 - Z_P1))``, where Y is the
+    displacement of a marker in the impact direction (world x here) since t = 0 and Z its current height.
+    P1 (distal) and P2 (``g`` below the knee centre) are on the tibia, P3 on the femur.
+
+    Args:
+      pos: (3, 3) world positions of P1, P2, P3 now (m).   pos0: (3, 3) at t = 0.   g: m.
+    Returns:
+      (D [m], beta [rad]); beta > 0 when the distal tibia has moved further in the impact direction.
+    """
+    y = pos[..., 0] - pos0[..., 0]
+    beta = jnp.arctan2(y[..., 0] - y[..., 1], pos[..., 1, 2] - pos[..., 0, 2])
+    return y[..., 1] - y[..., 2] - g * jnp.sin(beta), beta
+
+
+def mertz_normalised_force(force, leg_mass, standard_leg_mass):
+    """Impact force normalised to the standard subject (seed 002 Eq. 3, after Mertz 1984):
+    ``F_N = F sqrt(M_s / M)``, with M the subject's leg mass and M_s the standard (50th male) leg mass."""
+    return force * jnp.sqrt(standard_leg_mass / leg_mass)
+
+
+def condyle_forces(pair_forces):
+    """Medial and lateral condyle forces (N) from the 4 contact pairs
+    (medial-plateau, lateral-plateau, medial-eminence, lateral-eminence)."""
+    return jnp.stack([pair_forces[..., 0] + pair_forces[..., 2], pair_forces[..., 1] + pair_forces[..., 3]], -1)
+
+
+def strain_at_rupture_or_max(l_init, elongation_peak, rest_length):
+    """Strain reported with the elongation: ``(l_init + elongation_peak) / l0 - 1``."""
+    return (l_init + elongation_peak) / rest_length - 1.0
+
+
+# ---- the same definitions on recorded histories (numpy) --------------------------------------
+def peak_until_rupture_of_history(x: np.ndarray, ruptured: np.ndarray) -> float:
+    """Max of ``x`` up to and including the first step where ``ruptured`` is true (or overall)."""
+    x = np.asarray(x, dtype=float)
+    idx = np.flatnonzero(np.asarray(ruptured))
+    end = idx[0] + 1 if idx.size else len(x)
+    return float(np.max(x[:end]))
+
+
+def rupture_time_of_history(t: np.ndarray, strain: np.ndarray, rupture_strain: float) -> float:
+    """First time the strain reaches ``rupture_strain``; ``inf`` if never."""
+    idx = np.flatnonzero(np.maximum.accumulate(np.asarray(strain)) >= rupture_strain)
+    return float(np.asarray(t)[idx[0]]) if idx.size else float("inf")
+
+
+# ---- SAE J211/1 channel frequency class filter -------------------------------------------------
+def cfc_coefficients(cfc: float, dt: float):
+    """Second-order Butterworth coefficients of an SAE J211/1 CFC filter (Appendix C).
+
+    ``wd = 2 pi 2.0775 CFC``, ``wa = tan(wd dt / 2)``; returns ``(b, a)`` in ``scipy.signal`` form
+    (``a[0] = 1``) for one pass.  Run forward and backward (``cfc_filter``) it is the phaseless
+    4-pole filter of the standard.
+
+    Reference: SAE J211/1 (2014), Instrumentation for impact test, Appendix C.
+    """
+    wd = 2.0 * np.pi * cfc * 2.0775
+    wa = np.tan(wd * dt / 2.0)
+    den = 1.0 + np.sqrt(2.0) * wa + wa * wa
+    a0 = wa * wa / den
+    b1 = -2.0 * (wa * wa - 1.0) / den
+    b2 = (-1.0 + np.sqrt(2.0) * wa - wa * wa) / den
+    return np.array([a0, 2.0 * a0, a0]), np.array([1.0, -b1, -b2])
+
+
+def cfc_filter(x, cfc: float, dt: float, axis: int = -1):
+    """Phaseless SAE J211/1 CFC filter of ``x`` sampled every ``dt`` seconds (forward + backward pass).
+
+    Args:
+      x: signal (any shape; filtered along ``axis``).
+      cfc: channel frequency class, e.g. 60, 180, 600, 1000.
+      dt: sample interval (s); J211 asks for a sample rate of at least 10x the CFC.
+
+    Returns:
+      The filtered signal, same shape.  Differentiable (a ``lax.scan`` recursion), zero initial
+      conditions on each pass.
+    """
+    import jax
+
+    b, a = cfc_coefficients(cfc, dt)
+    x = jnp.moveaxis(jnp.asarray(x), axis, 0)
+
+    def one_pass(sig):
+        def step(c, xn):
+            x1, x2, y1, y2 = c
+            yn = b[0] * xn + b[1] * x1 + b[2] * x2 - a[1] * y1 - a[2] * y2
+            return (xn, x1, yn, y1), yn
+
+        z = jnp.zeros_like(sig[0])
+        _, y = jax.lax.scan(step, (z, z, z, z), sig)
+        return y
+
+    y = one_pass(x)
+    y = one_pass(y[::-1])[::-1]
+    return jnp.moveaxis(y, 0, axis)

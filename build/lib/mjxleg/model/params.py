@@ -1,0 +1,254 @@
+"""``Params``: the continuous, traced, batchable, differentiable inputs of a rollout.
+
+Every leaf is a ``jax.Array`` in SI units.  One row of a sweep is one
+``Params``; a batch has a leading axis on every leaf.  Changing a leaf never
+recompiles.  ``Scenario`` (``mjxleg.model.scenario``) holds the static
+structure.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Mapping
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from mjxleg import constants as C
+from mjxleg.errors import ParamError
+from mjxleg.model import paramsets
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class Params:
+    """Continuous inputs of one impact (SI units).  See ``RANGES`` for units and limits."""
+
+    butt_mass: Any
+    speed: Any
+    vehicle_mass: Any
+    bumper_height: Any
+    ble_height: Any
+    lbs_height: Any
+    ble_setback: Any
+    lbs_setback: Any
+    bumper_stiffness_scale: Any
+    ble_stiffness_scale: Any
+    lbs_stiffness_scale: Any
+    bumper_curve: Any            # (2, n): penetration [m], force [N]
+    ble_curve: Any
+    lbs_curve: Any
+    frontend_elastic_fraction: Any
+    frontend_damping: Any
+    car_friction: Any
+    ground_friction: Any
+    lig_stiffness_scale: Any
+    lig_damping: Any
+    lig_rupture_strain: Any
+    lig_toe_strain: Any
+    damage_width: Any
+    condyle_stiffness: Any
+    condyle_damping: Any
+    bone_stiffness_scale: Any
+    support_stiffness: Any       # Kajzer rig: each femur support screw (N/m)
+    plate_free: Any              # Kajzer rig: 1 = the foot plate slides freely in x (bending), 0 = fixed ground
+    # seed 000 fracturable joints (mjxleg.physics.fracture; used when Scenario.fracture is not "none")
+    femur_fracture_force: Any          # floor of the force-duration curve (N)
+    tibia_fracture_force: Any
+    femur_fracture_force_instant: Any  # force that breaks at once (N)
+    tibia_fracture_force_instant: Any
+    fracture_force_slope: Any          # N/s
+    fracture_decay_time: Any           # Delta T of the stiffness decay (s)
+    fracture_width: Any                # temperature of the initiation mask (s)
+    femur_fracture_moment: Any         # moment criterion (N m)
+    tibia_fracture_moment: Any
+
+    def replace(self, **kw) -> "Params":
+        unknown = set(kw) - set(FIELDS)
+        if unknown:
+            raise ParamError(f"unknown parameter {sorted(unknown)[0]!r}; known: {', '.join(FIELDS)}")
+        vals = {}
+        for k, v in kw.items():
+            try:
+                arr = np.asarray(v, dtype=float) if not isinstance(v, jax.Array) else v
+            except (TypeError, ValueError):
+                raise ParamError(f"{k} must be a number or an array of numbers, got {v!r}") from None
+            vals[k] = jnp.asarray(arr)
+        return dataclasses.replace(self, **vals)
+
+    def as_dict(self) -> dict:
+        return {f: getattr(self, f) for f in FIELDS}
+
+
+FIELDS = tuple(f.name for f in dataclasses.fields(Params))
+CURVE_FIELDS = ("bumper_curve", "ble_curve", "lbs_curve")
+SCALAR_FIELDS = tuple(f for f in FIELDS if f not in CURVE_FIELDS)
+
+# name -> (low, high, unit, inclusive_low).  The hip-height bound on front-end heights is
+# checked against the scenario's anthropometry in ``validate``.
+RANGES: Mapping[str, tuple] = {
+    "butt_mass": (0.0, 60.0, "kg", True),
+    "speed": (0.0, 30.0, "m/s", False),
+    "vehicle_mass": (1.0, 1e5, "kg", True),  # 6.25 kg Kajzer impactor to a truck
+    "bumper_height": (0.05, 1.5, "m", True),
+    "ble_height": (0.05, 1.5, "m", True),
+    "lbs_height": (0.02, 1.5, "m", True),
+    "ble_setback": (0.0, 0.5, "m", True),
+    "lbs_setback": (0.0, 0.5, "m", True),
+    "bumper_stiffness_scale": (0.01, 100.0, "1", True),
+    "ble_stiffness_scale": (0.01, 100.0, "1", True),
+    "lbs_stiffness_scale": (0.01, 100.0, "1", True),
+    "frontend_elastic_fraction": (0.01, 1.0, "1", True),
+    "frontend_damping": (0.0, 1e4, "N s/m", True),
+    "car_friction": (0.0, 2.0, "1", True),
+    "ground_friction": (0.0, 2.0, "1", True),
+    "lig_stiffness_scale": (0.05, 20.0, "1", True),
+    "lig_damping": (0.0, 5e3, "N s/m", True),
+    "lig_rupture_strain": (0.01, 2.0, "1", True),
+    "lig_toe_strain": (0.001, 0.5, "1", True),
+    "damage_width": (1e-5, 0.5, "1", True),
+    "condyle_stiffness": (1e3, 1e8, "N/m", True),
+    "condyle_damping": (0.0, 1e5, "N s/m", True),
+    "bone_stiffness_scale": (0.01, 100.0, "1", True),
+    "support_stiffness": (0.0, 1e8, "N/m", True),
+    "plate_free": (0.0, 1.0, "1", True),
+    "femur_fracture_force": (0.0, 1e5, "N", True),
+    "tibia_fracture_force": (0.0, 1e5, "N", True),
+    "femur_fracture_force_instant": (0.0, 1e6, "N", False),
+    "tibia_fracture_force_instant": (0.0, 1e6, "N", False),
+    "fracture_force_slope": (1e3, 1e9, "N/s", True),
+    "fracture_decay_time": (1e-5, 0.1, "s", True),
+    "fracture_width": (1e-7, 0.01, "s", True),
+    "femur_fracture_moment": (1.0, 1e4, "N m", True),
+    "tibia_fracture_moment": (1.0, 1e4, "N m", True),
+}
+
+
+def default_params(frontend: str = "shape1", param_set: str = paramsets.DEFAULT, *,
+                   scopes: tuple = paramsets.SCOPES) -> Params:
+    """The reference parameters: every value from ``mjxleg.constants``, then the overrides of the
+    named parameter set (``mjxleg.model.paramsets``; ``"assumed"`` applies none).
+
+    Args:
+      frontend: front-end preset (``constants.FRONTENDS``): heights, set-backs and curves.
+      param_set: name of the parameter set (default ``paramsets.DEFAULT``, the seed-004 full-body fit).
+      scopes: which of the set's entries apply: ``("human",)`` for a rig with a front-end of its own
+        (Kajzer impactor, Bunketorp car), both scopes (default) for seed 004's front-ends.
+
+    Raises:
+      ParamError: an unknown front-end, parameter set or scope.
+    """
+    if frontend not in C.FRONTENDS:
+        raise ParamError(f"frontend must be one of {sorted(C.FRONTENDS)}, got {frontend!r}")
+    fe = C.FRONTENDS[frontend]
+    f = jnp.asarray
+    p = Params(
+        butt_mass=f(0.0), speed=f(float(C.IMPACT_SPEED)), vehicle_mass=f(float(C.VEHICLE_MASS)),
+        bumper_height=f(fe.bumper_height), ble_height=f(fe.ble_height), lbs_height=f(fe.lbs_height),
+        ble_setback=f(fe.ble_setback), lbs_setback=f(fe.lbs_setback),
+        bumper_stiffness_scale=f(1.0), ble_stiffness_scale=f(1.0), lbs_stiffness_scale=f(1.0),
+        bumper_curve=f(np.array(fe.bumper_curve)), ble_curve=f(np.array(fe.ble_curve)),
+        lbs_curve=f(np.array(fe.lbs_curve)),
+        frontend_elastic_fraction=f(float(C.FRONTEND_ELASTIC_FRACTION)),
+        frontend_damping=f(float(C.FRONTEND_DAMPING)),
+        car_friction=f(float(C.CAR_LEG_FRICTION)), ground_friction=f(float(C.GROUND_FRICTION)),
+        lig_stiffness_scale=f(1.0), lig_damping=f(float(C.LIG_DAMPING)),
+        lig_rupture_strain=f(float(C.LIG_RUPTURE_STRAIN)), lig_toe_strain=f(float(C.LIG_TOE_STRAIN)),
+        damage_width=f(float(C.LIG_DAMAGE_WIDTH)),
+        condyle_stiffness=f(float(C.CONDYLE_STIFFNESS)), condyle_damping=f(float(C.CONDYLE_DAMPING)),
+        bone_stiffness_scale=f(1.0),
+        support_stiffness=f(float(C.KAJZER_SUPPORT_STIFFNESS)), plate_free=f(0.0),
+        femur_fracture_force=f(float(C.FEMUR_FRACTURE_FORCE_FLOOR)),
+        tibia_fracture_force=f(float(C.TIBIA_FRACTURE_FORCE_FLOOR)),
+        femur_fracture_force_instant=f(float(C.FEMUR_FRACTURE_FORCE_INSTANT)),
+        tibia_fracture_force_instant=f(float(C.TIBIA_FRACTURE_FORCE_INSTANT)),
+        fracture_force_slope=f(float(C.FRACTURE_FORCE_SLOPE)), fracture_decay_time=f(float(C.FRACTURE_DECAY_TIME)),
+        fracture_width=f(float(C.FRACTURE_TIME_WIDTH)),
+        femur_fracture_moment=f(float(C.FEMUR_FAILURE_MOMENT)), tibia_fracture_moment=f(float(C.TIBIA_FAILURE_MOMENT)),
+    )
+    over = paramsets.load(param_set).overrides(scopes)
+    return p.replace(**over) if over else p
+
+
+def from_spec(frontend: str, spec, name: str = "params", param_set: str = paramsets.DEFAULT) -> Params:
+    """A ``Params`` from ``spec``: a ``Params`` as is, a mapping of overrides of the frontend's
+    defaults (those of ``param_set``), or None for the defaults.  Not validated (callers validate at
+    their own point)."""
+    if spec is None:
+        return default_params(frontend, param_set)
+    if isinstance(spec, Params):
+        return spec
+    if isinstance(spec, Mapping):
+        return default_params(frontend, param_set).replace(**dict(spec))
+    raise ParamError(f"{name} must be a Params, a mapping of overrides or None, got {type(spec).__name__}")
+
+
+# The bumper and the lower stiffener must strike the limb below the hip; the BLE may sit higher
+# (seed 004 Fig. 15: the buttock meets the Shape 3 BLE).
+HIP_BOUNDED = ("bumper_height", "lbs_height")
+
+
+def _check_scalar(name: str, value, hip_height: float | None) -> None:
+    lo, hi, unit, incl = RANGES[name]
+    arr = np.asarray(value, dtype=float)
+    if name in HIP_BOUNDED and hip_height is not None:
+        hi = min(hi, hip_height)
+    allowed = f"{'[' if incl else '('}{lo:g}, {hi:g}] {unit}"
+    if not np.all(np.isfinite(arr)):
+        raise ParamError(f"{name} must be finite, got {arr.ravel()[~np.isfinite(arr.ravel())][0]}; "
+                         f"allowed range {allowed}")
+    bad = (arr < lo) | (arr > hi) | ((arr == lo) & (not incl))
+    if np.any(bad):
+        v = arr.ravel()[bad.ravel()][0]
+        extra = " (the front-end part would be above the hip)" if (
+            hip_height is not None and name in HIP_BOUNDED and v > hip_height) else ""
+        raise ParamError(f"{name} = {v:g} {unit} is out of range{extra}; allowed range {allowed}")
+
+
+def validate(params: Params, hip_height: float | None = None) -> Params:
+    """Check every leaf of ``params`` (scalar or batched) against ``RANGES``.
+
+    Raises:
+      ParamError: naming the field, the offending value and the allowed range.
+    """
+    for name in SCALAR_FIELDS:
+        _check_scalar(name, getattr(params, name), hip_height)
+    for name in CURVE_FIELDS:
+        curve = np.asarray(getattr(params, name), dtype=float)
+        if curve.ndim < 2 or curve.shape[-2] != 2 or curve.shape[-1] < 2:
+            raise ParamError(f"{name} must have shape (2, n>=2): penetration [m], force [N]; got {curve.shape}")
+        if not np.all(np.isfinite(curve)):
+            raise ParamError(f"{name} must be finite")
+        x, y = curve[..., 0, :], curve[..., 1, :]
+        if np.any(np.diff(x, axis=-1) <= 0) or np.any(x[..., 0] != 0):
+            raise ParamError(f"{name} penetrations must start at 0 m and increase strictly")
+        if np.any(y < 0) or np.any(y[..., 0] != 0):
+            raise ParamError(f"{name} forces must start at 0 N and be >= 0")
+    return params
+
+
+def make_params(overrides: Mapping[str, Any] | None = None, *, frontend: str = "shape1",
+                hip_height: float | None = None) -> Params:
+    """Default params with ``overrides`` applied and validated.
+
+    Raises:
+      ParamError: for an unknown name or a value out of range.
+    """
+    p = default_params(frontend)
+    if overrides:
+        p = p.replace(**dict(overrides))
+    return validate(p, hip_height)
+
+
+def stack(rows: list[Params]) -> Params:
+    """Stack a list of Params into one batched Params (leading axis)."""
+    return jax.tree_util.tree_map(lambda *xs: jnp.stack(xs), *rows)
+
+
+def broadcast(p: Params, n: int) -> Params:
+    """Repeat an unbatched Params ``n`` times along a new leading axis."""
+    return jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (n,) + jnp.shape(x)), p)
+
+
+

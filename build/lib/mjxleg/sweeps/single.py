@@ -1,0 +1,69 @@
+"""One simulation: ``simulate`` and its ``SimResult``."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Mapping
+
+import numpy as np
+import pandas as pd
+
+from mjxleg import rollout
+from mjxleg.model import params as P
+from mjxleg.model.scenario import Scenario
+from mjxleg.sweeps import results
+
+
+@dataclasses.dataclass
+class SimResult:
+    """One simulated variant.
+
+    Attributes:
+      metrics: SI scalar metrics (``rollout.finalize`` keys).
+      records: recorded channels, each ``(nrec, ...)``, plus ``time`` (s).
+      row: the tidy row (edge units) as a pandas Series, with ``status``.
+    """
+
+    metrics: dict
+    records: dict
+    row: pd.Series
+
+    @property
+    def status(self) -> str:
+        return self.row["status"]
+
+
+def _params_from(scenario: Scenario, params: P.Params | Mapping[str, Any] | None, overrides) -> P.Params:
+    p = P.from_spec(scenario.frontend, params, "params", scenario.param_set)
+    if overrides:
+        p = p.replace(**overrides)
+    return P.validate(p, scenario.hip_height)
+
+
+def simulate(scenario: Scenario | None = None, params=None, **overrides) -> SimResult:
+    """Simulate one impact.
+
+    Args:
+      scenario: static structure (default ``Scenario()``: isolated US 50th male leg, shape1).
+      params: a ``Params``, a mapping of parameter overrides, or None for the defaults.
+      **overrides: further parameter overrides (SI units), e.g. ``butt_mass=3.0``.
+
+    Returns:
+      A :class:`SimResult`.
+
+    Raises:
+      ParamError: an unknown name or a value out of its allowed range.
+
+    Example:
+      >>> r = simulate(Scenario(duration=0.02), butt_mass=2.0)   # doctest: +SKIP
+      >>> r.row["femur_mid_moment_Nm"]                           # doctest: +SKIP
+    """
+    scenario = scenario or Scenario()
+    p = _params_from(scenario, params, overrides)
+    fn = rollout.compiled_rollout(scenario)
+    batch = P.broadcast(p, 1)
+    metrics, recs = fn(batch)
+    df = results.rows(batch, metrics)
+    m = {k: float(np.asarray(v)[0]) for k, v in results.to_host(metrics).items()}
+    r = {k: np.asarray(v)[0] for k, v in results.to_host(recs).items()}
+    return SimResult(m, r, df.iloc[0])
