@@ -15,16 +15,16 @@ US_HIP_M = "0.915"   # US 50th male hip height, 0.4930 + 0.4222 = 0.9152 m
 
 
 @pytest.fixture(autouse=True)
-def nothing_compiled(monkeypatch):
+def nothing_compiled(monkeypatch, programs):
     """Every test here must fail before a rollout is built, traced or run."""
 
     def _refuse(*args, **kw):
         raise AssertionError("compiled_rollout was called: bad input reached the simulation")
 
-    before = mjxleg.rollout.TRACE_COUNT["rollout"]
     monkeypatch.setattr(mjxleg.rollout, "compiled_rollout", _refuse)
-    yield
-    assert mjxleg.rollout.TRACE_COUNT["rollout"] == before
+    with programs() as n:
+        yield
+    assert n.programs == 0
 
 
 # ---------------------------------------------------------------------------

@@ -36,16 +36,16 @@ LINES = GOOD.splitlines()
 
 
 @pytest.fixture(autouse=True)
-def nothing_simulated(monkeypatch):
+def nothing_simulated(monkeypatch, programs):
     """No test here may build, trace or run a rollout."""
 
     def _refuse(*args, **kw):
         raise AssertionError("compiled_rollout was called: a config test reached the simulation")
 
-    before = rollout.TRACE_COUNT["rollout"]
     monkeypatch.setattr(rollout, "compiled_rollout", _refuse)
-    yield
-    assert rollout.TRACE_COUNT["rollout"] == before
+    with programs() as n:
+        yield
+    assert n.programs == 0
 
 
 def edit(line: int, new: str | None) -> str:

@@ -54,7 +54,7 @@ def sweep_cmd(out: Path, slow: bool = False) -> list[str]:
     return [*head, "sweep", str(CONFIG), "--out", str(out)]
 
 
-def test_sigkill_mid_chunk_then_resume_equals_uninterrupted(tmp_path):
+def test_sigkill_mid_chunk_then_resume_equals_uninterrupted(tmp_path, programs):
     killed = tmp_path / "killed"
     chunks = killed / "chunks"
     proc = subprocess.Popen(sweep_cmd(killed, slow=True), stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT)
@@ -98,9 +98,9 @@ def test_sigkill_mid_chunk_then_resume_equals_uninterrupted(tmp_path):
 
     # an uninterrupted run of the same config, in this process
     full_dir = tmp_path / "full"
-    before = rollout.TRACE_COUNT["rollout"]
-    full = runner.sweep_config(CONFIG, full_dir, progress=False)
-    assert rollout.TRACE_COUNT["rollout"] - before <= 1
+    with programs() as n:
+        full = runner.sweep_config(CONFIG, full_dir, progress=False)
+    assert n.programs <= 1
 
     got = mjxleg.load(killed)
     assert got["variant"].tolist() == list(range(N_VARIANTS))           # none lost, none duplicated
@@ -132,13 +132,13 @@ def test_sigkill_mid_chunk_then_resume_equals_uninterrupted(tmp_path):
     # resuming with a different plan is refused before anything runs
     other = tmp_path / "other.toml"
     other.write_text(CONFIG.read_text().replace("butt_mass = [0.0, 2.0, 4.0]", "butt_mass = [0.0, 2.0, 5.0]"))
-    before = rollout.TRACE_COUNT["rollout"]
-    with pytest.raises(ConfigError, match="holds a different sweep"):
-        runner.sweep_config(other, killed, progress=False)
-    with pytest.raises(ConfigError, match="chunk_size changed: there 4, now 6"):
-        changed = mjxleg.sweeps.config.parse_config(CONFIG.read_text().replace("chunk_size = 4", "chunk_size = 6"))
-        runner.sweep_config(changed, killed, progress=False)
-    assert rollout.TRACE_COUNT["rollout"] == before
+    with programs() as n:
+        with pytest.raises(ConfigError, match="holds a different sweep"):
+            runner.sweep_config(other, killed, progress=False)
+        with pytest.raises(ConfigError, match="chunk_size changed: there 4, now 6"):
+            changed = mjxleg.sweeps.config.parse_config(CONFIG.read_text().replace("chunk_size = 4", "chunk_size = 6"))
+            runner.sweep_config(changed, killed, progress=False)
+    assert n.programs == 0
     pd.testing.assert_frame_equal(mjxleg.load(killed), got)            # and the directory is left as it was
 
 

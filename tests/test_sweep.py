@@ -22,12 +22,11 @@ def grid():
     })
 
 
-def test_sweep_equals_loop_and_does_not_recompile(short_scenario, grid):
+def test_sweep_equals_loop_and_does_not_recompile(short_scenario, grid, programs):
     sc = short_scenario
-    before = rollout.TRACE_COUNT["rollout"]
-    df = mjxleg.sweep(sc, grid, chunk_size=32, progress=False)
-    traced = rollout.TRACE_COUNT["rollout"] - before
-    assert traced <= 1, f"2 chunks of one scenario traced {traced} times"
+    with programs() as n:
+        df = mjxleg.sweep(sc, grid, chunk_size=32, progress=False)
+    assert n.programs <= 1, f"2 chunks of one scenario traced or loaded {n.programs} programs"
     assert len(df) == 64 and (df["status"] == "ok").all()
     np.testing.assert_allclose(df["butt_mass_kg"], grid["butt_mass"], rtol=1e-6)
 
@@ -37,10 +36,26 @@ def test_sweep_equals_loop_and_does_not_recompile(short_scenario, grid):
         np.testing.assert_allclose(df[col].to_numpy(), loop[col].to_numpy(dtype=float), rtol=RTOL, atol=ATOL,
                                    err_msg=col)
 
-    # a third chunk, new values, same scenario and chunk size: still no new trace
-    before = rollout.TRACE_COUNT["rollout"]
-    mjxleg.sweep(sc, grid.iloc[:5].assign(butt_mass=1.5), chunk_size=32, progress=False)
-    assert rollout.TRACE_COUNT["rollout"] == before
+    # a third chunk, new values, same scenario and chunk size: no program and no executable, from a cache or not
+    with programs() as n:
+        mjxleg.sweep(sc, grid.iloc[:5].assign(butt_mass=1.5), chunk_size=32, progress=False)
+    assert (n.programs, n.executables) == (0, 0)
+
+
+def test_the_recompile_guard_sees_a_program_from_the_cache(short_scenario, grid, programs, monkeypatch):
+    """Negative control of the guard above: force a fresh program for every chunk (the compiled rollout is
+    no longer kept per Scenario, as a cache key that changed between chunks would do).  Each chunk's program
+    then comes from the warm trace cache, not from a trace, so a count of traces stays at 0; the guard's
+    count must see every one."""
+    sc = short_scenario
+    mjxleg.sweep(sc, grid.iloc[:2], chunk_size=2, progress=False)         # the entry is on disk now
+    fresh = rollout.compiled_rollout.__wrapped__                        # without the per-Scenario lru_cache
+    monkeypatch.setattr(rollout, "compiled_rollout", lambda scenario: fresh(scenario))
+    traces = rollout.TRACE_COUNT["rollout"]
+    with programs() as n:
+        mjxleg.sweep(sc, grid.iloc[:6], chunk_size=2, progress=False)   # 3 chunks
+    assert n.programs == 3 and n.executables >= 3
+    assert rollout.TRACE_COUNT["rollout"] == traces                      # what the old guard saw: nothing
 
 
 def test_nan_variant_is_flagged_and_chunk_goes_on(short_scenario):
