@@ -1,5 +1,6 @@
-"""The batched rollout: one ``jit`` of ``scan`` over time of the ``vmap``-ed step, over MJX.
+"""The human limb's rollout: its carry, one physics step, the metrics at the end, as a ``loop.Rig``.
 
+The time loop, the batching and the compile are ``mjxleg.rollout.loop``'s (shared with the other rigs).
 Each step (default ``engine="tree"``: steps 1 and 3 by ``mjxleg.physics.dynamics``, unrolled):
   1. ``mjx.fwd_position`` + ``mjx.fwd_velocity`` at the current state (as MuJoCo C's
      ``mj_step1``),
@@ -33,6 +34,7 @@ from mjxleg.physics import forces as F
 from mjxleg.physics import fracture as fracture_lib
 from mjxleg.physics.knee import _qadr, settle_knee
 from mjxleg.physics.loads import ForceState, Kin, _points, custom_forces, frontend_penetration, kin_from_mjx
+from mjxleg.rollout import loop
 
 SOFT_PEAK_TEMPERATURE = {k: float(v) for k, v in C.SOFT_PEAK_TEMPERATURE.items()}
 
@@ -150,6 +152,27 @@ def kinematics(lm: LegModel, tree: dynamics.Tree, m: mjx.Model, d: dynamics.Stat
     return Kin(out["qpos"], s1.qvel, out["xpos"], out["xmat"], out["xipos"], out["cvel"], out["subtree_com"]), s1
 
 
+def mjx_step(m: mjx.Model, d: mjx.Data, forces):
+    """One MJX step with custom forces, in the order of MuJoCo C's ``mj_step1`` / ``mj_step2``.
+
+    ``fwd_position`` + ``fwd_velocity`` at ``d``, then ``forces(kin) -> (qfrc_applied, xfrc_applied, aux)``
+    (the rig's force laws, in JAX), then ``fwd_actuation`` + ``fwd_acceleration`` and a semi-implicit Euler
+    step (no constraints, so no solver).  Shared by every rig on the MJX engine.
+
+    Returns:
+      (d at t + dt, aux, ``Kin`` at t).
+    """
+    d = mjx.fwd_position(m, d)
+    d = mjx.fwd_velocity(m, d)
+    k = kin_from_mjx(d)
+    qfrc, xfrc, aux = forces(k)
+    d = d.replace(qfrc_applied=qfrc, xfrc_applied=xfrc)
+    d = mjx.fwd_actuation(m, d)
+    d = mjx.fwd_acceleration(m, d)
+    d = d.replace(qacc=d.qacc_smooth)
+    return mjx.euler(m, d), aux, k
+
+
 def physics_step(lm: LegModel, sc: Scenario, m: mjx.Model, p: Params, d, fs: ForceState):
     """Advance ``d`` by one step with the custom forces; returns (d_new, fs_new, aux, kin_at_t).
 
@@ -162,15 +185,7 @@ def physics_step(lm: LegModel, sc: Scenario, m: mjx.Model, p: Params, d, fs: For
         qfrc, xfrc, aux = custom_forces(lm, sc, p, k, fs)
         d = dynamics.step(tree, d, s1, qfrc, xfrc)
         return d, next_force_state(sc, p, fs, aux, t0), aux, k
-    d = mjx.fwd_position(m, d)
-    d = mjx.fwd_velocity(m, d)
-    k = kin_from_mjx(d)
-    qfrc, xfrc, aux = custom_forces(lm, sc, p, k, fs)
-    d = d.replace(qfrc_applied=qfrc, xfrc_applied=xfrc)
-    d = mjx.fwd_actuation(m, d)
-    d = mjx.fwd_acceleration(m, d)
-    d = d.replace(qacc=d.qacc_smooth)
-    d = mjx.euler(m, d)
+    d, aux, k = mjx_step(m, d, lambda k_: custom_forces(lm, sc, p, k_, fs))
     return d, next_force_state(sc, p, fs, aux, t0), aux, k
 
 
@@ -276,22 +291,22 @@ def finalize(lm: LegModel, c: Carry, dt: float) -> dict:
     return out
 
 
+def rig(lm: LegModel, sc: Scenario, m0: mjx.Model) -> loop.Rig:
+    """The human limb's rollout as a ``loop.Rig`` of its ``Params`` (one variant: ``variant_model``,
+    ``initial_carry``, ``make_step``, ``finalize``), named ``"rollout"``."""
+    return loop.Rig(name="rollout",
+                    prepare=lambda p: (variant_model(lm, m0, p), p),
+                    init=lambda ctx: initial_carry(lm, sc, *ctx),
+                    make_step=lambda ctx: make_step(lm, sc, *ctx),
+                    finalize=lambda c: finalize(lm, c, sc.timestep),
+                    nrec=sc.nrec, record_every=sc.record_every, key=f"{sc!r}\n{lm.xml}")
+
+
 def run_one(lm: LegModel, sc: Scenario, m0: mjx.Model, p: Params, checkpoint: bool = False):
-    """Full rollout of one variant: (metrics dict, records dict).
+    """Full rollout of one variant: (metrics dict, records dict) (``loop.run_one`` of ``rig``).
 
     ``checkpoint=True`` rematerialises each step under reverse-mode differentiation, which
     cuts the memory of ``jax.grad`` through the scan; forward runs and ``jacfwd``
     do not need it.
     """
-    m = variant_model(lm, m0, p)
-    c0 = initial_carry(lm, sc, m, p)
-    step = make_step(lm, sc, m, p)
-    if checkpoint:
-        step = jax.checkpoint(step)
-
-    def chunk(c, _):
-        c, recs = jax.lax.scan(step, c, None, length=sc.record_every)
-        return c, jax.tree_util.tree_map(lambda x: x[0], recs)
-
-    cN, recs = jax.lax.scan(chunk, c0, None, length=sc.nrec)
-    return finalize(lm, cN, sc.timestep), recs
+    return loop.run_one(rig(lm, sc, m0), p, checkpoint)
