@@ -148,6 +148,21 @@ def test_mjx_matches_mujoco_c(bumper_only):
         assert err < MJX_C_ATOL
 
 
+def test_same_shapes_do_not_retrace(bumper_only):
+    """The legform runs on the shared rollout (``rollout.loop``), its traces counted in
+    ``rollout.TRACE_COUNT["legform"]`` (0 where the program came from the trace cache on disk): a second call
+    of the same shapes (other heights) reuses the compiled program, no key of the count moves, and it gives
+    other peaks."""
+    from mjxleg import rollout
+
+    pb, df, _ = bumper_only
+    before = dict(rollout.TRACE_COUNT)
+    df2, _ = L.simulate("shape1", pb.replace(bumper_height=pb.bumper_height - 0.02), duration=0.015,
+                        histories=True)
+    assert dict(rollout.TRACE_COUNT) == before
+    assert not np.allclose(df2["peak_shear_mm"], df["peak_shear_mm"])
+
+
 @pytest.mark.parametrize("kw, field", [
     (dict(frontend="shape9"), "frontend"),
     (dict(variants=[0.45, float("nan")]), "bumper_height"),

@@ -58,7 +58,9 @@ from mjxleg.injury import criteria
 from mjxleg.injury import metrics as M
 from mjxleg.model import params as P
 from mjxleg.physics import forces as F
-from mjxleg.physics.loads import Kin, _accumulate, _frontend_geometry, _points, kin_from_mjx, kin_from_mujoco
+from mjxleg.physics.loads import Kin, _accumulate, _frontend_geometry, _points, kin_from_mjx
+from mjxleg.rollout import loop, reference
+from mjxleg.rollout.step import mjx_step
 
 FEMUR_LENGTH = float(C.LEGFORM_FEMUR_LENGTH)
 TIBIA_LENGTH = float(C.LEGFORM_TIBIA_LENGTH)
@@ -245,12 +247,15 @@ def custom_forces(lf: Legform, p: P.Params, k: Kin, pen_max, veh_x, fe_radius, c
 
 
 class Carry(NamedTuple):
+    """The legform's state between steps."""
+
     d: Any
-    pen_max: Any      # (3,)
-    prev_v: Any       # (3,) accelerometer velocity at the previous step
+    pen_max: Any      # (3,) running peak penetration of each front-end part (m)
+    prev_v: Any       # (3,) accelerometer velocity at the previous step (m/s)
     peaks: Any        # dict
-    accel_hist: Any   # (nstep,)
+    accel_hist: Any   # (nstep,) upper-tibia acceleration (m/s^2), for the CFC-filtered peak
     step_i: Any
+    veh_x: Any        # front-end position (m), constant: the front-end stands still
 
 
 def accelerometer(lf: Legform, k: Kin):
@@ -259,9 +264,9 @@ def accelerometer(lf: Legform, k: Kin):
     return v, k.xmat[lf.tibia_body][:, 0]
 
 
-def initial_state(lf: Legform, m: mjx.Model, p: P.Params, knee_height, fe_radius, nstep: int):
+def initial_state(lf: Legform, m: mjx.Model, p: P.Params, knee_height, fe_radius, nstep: int) -> Carry:
     """t = 0: the legform upright, knee centre at ``knee_height``, moving at ``-p.speed`` in x, its flesh
-    ``INITIAL_GAP`` from the nearest front-end part.  Returns ``(Carry, veh_x)``: the front-end position (m)."""
+    ``INITIAL_GAP`` from the nearest front-end part (the front-end at ``Carry.veh_x``)."""
     d = mjx.make_data(m)
     dtype = d.qpos.dtype
     d = d.replace(qpos=d.qpos.at[2].set(jnp.asarray(knee_height, dtype)), qvel=d.qvel.at[0].set(-p.speed))
@@ -273,31 +278,21 @@ def initial_state(lf: Legform, m: mjx.Model, p: P.Params, knee_height, fe_radius
     v0, _ = accelerometer(lf, k)
     z = jnp.zeros((), dtype)
     peaks = dict(shear=z, bending=z, accel=z, force=jnp.zeros(3, dtype), pen=jnp.full(3, -jnp.inf, dtype))
-    return Carry(d, jnp.zeros(3, dtype), v0, peaks, jnp.zeros(nstep, dtype), jnp.zeros((), jnp.int32)), veh_x0
+    return Carry(d, jnp.zeros(3, dtype), v0, peaks, jnp.zeros(nstep, dtype), jnp.zeros((), jnp.int32), veh_x0)
 
 
 def physics_step(lf: Legform, m: mjx.Model, p: P.Params, d, pen_max, veh_x, fe_radius, curves):
-    """One Euler step with the custom forces (the order of ``rollout.physics_step``): (d_new, aux, kin_at_t)."""
-    d = mjx.fwd_position(m, d)
-    d = mjx.fwd_velocity(m, d)
-    k = kin_from_mjx(d)
-    qfrc, xfrc, aux = custom_forces(lf, p, k, pen_max, veh_x, fe_radius, curves)
-    d = d.replace(qfrc_applied=qfrc, xfrc_applied=xfrc)
-    d = mjx.fwd_actuation(m, d)
-    d = mjx.fwd_acceleration(m, d)
-    d = d.replace(qacc=d.qacc_smooth)
-    return mjx.euler(m, d), aux, k
+    """One Euler step with the custom forces (``rollout.step.mjx_step``): (d_new, aux, kin_at_t)."""
+    return mjx_step(m, d, lambda k: custom_forces(lf, p, k, pen_max, veh_x, fe_radius, curves))
 
 
-def run_one(lf: Legform, m: mjx.Model, p: P.Params, knee_height, fe_radius, nstep: int, record: bool = False):
-    """Rollout of one variant (``lax.scan``): (metrics dict, histories dict or None)."""
+def make_step(lf: Legform, m: mjx.Model, p: P.Params, fe_radius, curves, record: bool = False):
+    """One step ``carry -> (carry, record)`` of one variant: the physics and the EEVC peaks; ``record`` (at the
+    start of the step: ``time``, ``qpos``, ``shear``, ``bending``, ``accel``, ``part_force``) or None."""
     dt = lf.timestep
-    fe_radius = jnp.asarray(fe_radius)
-    curves = contact_curves(p)
-    c0, veh_x = initial_state(lf, m, p, knee_height, fe_radius, nstep)
 
     def step(c: Carry, _):
-        d, aux, k = physics_step(lf, m, p, c.d, c.pen_max, veh_x, fe_radius, curves)
+        d, aux, k = physics_step(lf, m, p, c.d, c.pen_max, c.veh_x, fe_radius, curves)
         v, axis = accelerometer(lf, k)
         acc = jnp.dot(M.acceleration(v, c.prev_v, dt), axis)
         shear, bend = k.qpos[lf.shear_qadr], k.qpos[lf.bend_qadr]
@@ -308,37 +303,46 @@ def run_one(lf: Legform, m: mjx.Model, p: P.Params, knee_height, fe_radius, nste
         hist = jax.lax.dynamic_update_index_in_dim(c.accel_hist, acc, c.step_i, 0)
         rec = (dict(time=c.d.time, qpos=k.qpos, shear=shear, bending=bend, accel=acc, part_force=aux["part_force"])
                if record else None)
-        return Carry(d, aux["pen_max"], v, peaks, hist, c.step_i + 1), rec
+        return Carry(d, aux["pen_max"], v, peaks, hist, c.step_i + 1, c.veh_x), rec
 
-    cN, recs = jax.lax.scan(step, c0, None, length=nstep)
-    pk = cN.peaks
-    out = dict(peak_shear=pk["shear"], peak_bending=pk["bending"], peak_accel_raw=pk["accel"],
-               peak_accel=jnp.max(jnp.abs(M.cfc_filter(cN.accel_hist, C.ACCEL_CFC, dt))),
-               peak_force=pk["force"], peak_pen=pk["pen"])
-    return out, recs
+    return step
 
 
-TRACE_COUNT = {"legform": 0}
+def finalize(c: Carry, dt: float) -> dict:
+    """The EEVC peaks of one run from its final carry (SI; ``peak_accel`` CFC 180 filtered)."""
+    pk = c.peaks
+    return dict(peak_shear=pk["shear"], peak_bending=pk["bending"], peak_accel_raw=pk["accel"],
+                peak_accel=jnp.max(jnp.abs(M.cfc_filter(c.accel_hist, C.ACCEL_CFC, dt))),
+                peak_force=pk["force"], peak_pen=pk["pen"])
 
 
-@functools.lru_cache(maxsize=16)
-def compiled(timestep: float, nstep: int, fe_radius: tuple, record: bool = False):
-    """``jit(vmap(run_one))`` for a timestep, a number of steps and the part radii; cached (no recompiling
-    between calls with the same static structure; Params leaves, heights and speeds are traced)."""
+def rig(timestep: float, nstep: int, fe_radius: tuple, record: bool = False) -> loop.Rig:
+    """The legform impact as a ``rollout.loop.Rig`` of ``(Params, knee_height)``, named ``"legform"``: the shared
+    time loop, batching and compile run it.  ``fe_radius``: the three part radii (m).
+
+    A batch runs as ``vmap`` of the one-variant ``scan`` (``batch_axis=None``), the form the legform's results
+    were made with: the ``vmap`` inside the ``scan`` changes them in float32 rounding (measured: 1.3e-6
+    relative in the CFC 180 peak acceleration of a batch of two)."""
     lf = build(timestep)
     m = mjx.put_model(lf.mj, impl="jax")
     r = np.asarray(fe_radius)
 
-    def batched(p: P.Params, knee_height):
-        TRACE_COUNT["legform"] += 1
-        if jnp.shape(knee_height)[0] == 1:
-            # a batch of one runs unbatched (XLA:CPU stalls on a scan whose batched dimensions are all 1,
-            # rollout.compiled_rollout)
-            one = jax.tree_util.tree_map(lambda x: x[0], p)
-            return jax.tree_util.tree_map(lambda x: x[None], run_one(lf, m, one, knee_height[0], r, nstep, record))
-        return jax.vmap(lambda pp, kh: run_one(lf, m, pp, kh, r, nstep, record))(p, knee_height)
+    def prepare(x):
+        p, knee_height = x
+        return p, knee_height, contact_curves(p)
 
-    return jax.jit(batched)
+    return loop.Rig(name="legform", prepare=prepare,
+                    init=lambda ctx: initial_state(lf, m, ctx[0], ctx[1], jnp.asarray(r), nstep),
+                    make_step=lambda ctx: make_step(lf, m, ctx[0], jnp.asarray(r), ctx[2], record),
+                    finalize=lambda c: finalize(c, lf.timestep), nrec=nstep, record_every=1, batch_axis=None,
+                    key=f"{timestep!r}\n{nstep}\n{tuple(fe_radius)!r}\n{record}\n{_xml(timestep)}")
+
+
+@functools.lru_cache(maxsize=16)
+def _program(timestep: float, nstep: int, fe_radius: tuple, record: bool = False):
+    """The shared compile (``rollout.loop.compiled``) of ``rig``, kept per static structure: no recompiling
+    between calls of the same timestep, steps, radii and batch size (Params leaves, heights, speeds traced)."""
+    return loop.compiled(rig(timestep, nstep, fe_radius, record))
 
 
 def _check_range(name: str, value, lo: float, hi: float, unit: str, low_open: bool = False) -> np.ndarray:
@@ -380,7 +384,8 @@ def _batch(frontend: str, variants, speed) -> P.Params:
 def simulate(frontend: str = "shape1", variants: Sequence[float] | P.Params | None = None, *,
              speed=None, knee_height: float = KNEE_HEIGHT, duration: float = 0.025, timestep: float = 1e-4,
              histories: bool = False):
-    """Batched EEVC WG17 legform-to-bumper impacts: one ``jit(vmap(scan))`` over the variants.
+    """Batched EEVC WG17 legform-to-bumper impacts: one compiled rollout of ``rig`` over the variants (the
+    shared ``rollout.loop``: the one-variant ``scan`` over time, ``vmap``-ed; a batch of one unbatched).
 
     Args:
       frontend: a front-end of ``constants.FRONTENDS`` (``"shape0"`` ... ``"shape3"``): the defaults and the
@@ -420,8 +425,8 @@ def simulate(frontend: str = "shape1", variants: Sequence[float] | P.Params | No
     n = int(np.shape(pb.speed)[0])
     nstep = max(int(round(dur / dt)), 1)
     fe = C.FRONTENDS[frontend]
-    fn = compiled(dt, nstep, (fe.bumper_radius, fe.ble_radius, fe.lbs_radius), histories)
-    out, recs = fn(pb, jnp.full((n,), kh))
+    fn = _program(dt, nstep, (fe.bumper_radius, fe.ble_radius, fe.lbs_radius), histories)
+    out, recs = fn((pb, jnp.full((n,), kh)))
     out = jax.tree_util.tree_map(np.asarray, out)
     shear, bend, acc = out["peak_shear"], out["peak_bending"], out["peak_accel"]
     finite = np.isfinite(shear) & np.isfinite(bend) & np.isfinite(acc)
@@ -446,44 +451,31 @@ def simulate(frontend: str = "shape1", variants: Sequence[float] | P.Params | No
     return df
 
 
-@functools.lru_cache(maxsize=8)
-def _c_functions(timestep: float, fe_radius: tuple, knee_height: float):
-    lf = build(timestep)
-    m = mjx.put_model(lf.mj, impl="jax")
-    r = jnp.asarray(fe_radius)
-    init = jax.jit(lambda pp: initial_state(lf, m, pp, knee_height, r, 1))
-    forces = jax.jit(lambda pp, k, pm, vx: custom_forces(lf, pp, k, pm, vx, r, contact_curves(pp)))
-    return lf, init, forces
-
-
 def simulate_c(p: P.Params, *, frontend: str = "shape1", knee_height: float = KNEE_HEIGHT, nstep: int = 100,
                timestep: float = 1e-4):
-    """The same impact in MuJoCo C (``mj_step1`` -> ``custom_forces`` fed from ``MjData`` -> ``mj_step2``,
-    the order of ``physics_step``), one unbatched variant, for the MJX-against-C test.
+    """The same impact in MuJoCo C (``rollout.reference.run_c``: ``mj_step1`` -> ``custom_forces`` fed from
+    ``MjData`` -> ``mj_step2``, the order of ``physics_step``), one unbatched variant, for the MJX-against-C test.
 
     Returns:
       dict of ``qpos`` (nstep, nq) and ``qvel`` (nstep, nv) at the start of each step (as ``simulate``'s
       histories).
     """
     fe = C.FRONTENDS[frontend]
-    lf, init, forces = _c_functions(float(timestep), (fe.bumper_radius, fe.ble_radius, fe.lbs_radius),
-                                    float(knee_height))
-    c0, veh_x = init(p)
-    d = mujoco.MjData(lf.mj)
-    d.qpos[:] = np.asarray(c0.d.qpos)
-    d.qvel[:] = np.asarray(c0.d.qvel)
-    pen_max = c0.pen_max
-    qs, vs = [], []
-    for _ in range(nstep):
-        qs.append(d.qpos.copy())
-        vs.append(d.qvel.copy())
-        mujoco.mj_step1(lf.mj, d)
-        qfrc, xfrc, aux = forces(p, kin_from_mujoco(d), pen_max, veh_x)
-        d.qfrc_applied[:] = np.asarray(qfrc)
-        d.xfrc_applied[:] = np.asarray(xfrc)
-        mujoco.mj_step2(lf.mj, d)
-        pen_max = aux["pen_max"]
-    return dict(qpos=np.array(qs), qvel=np.array(vs))
+    r = (fe.bumper_radius, fe.ble_radius, fe.lbs_radius)
+    rg = rig(float(timestep), 1, r)
+    lf = build(float(timestep))
+    x = (p, jnp.asarray(float(knee_height)))
+
+    def forces(k, state):
+        return custom_forces(lf, state["p"], k, state["pen_max"], state["veh_x"], jnp.asarray(r),
+                             contact_curves(state["p"]))
+
+    def advance(state, aux, t0):
+        return dict(state, pen_max=aux["pen_max"])
+
+    return reference.run_c(rg, x, lf.mj, mujoco.MjData(lf.mj),
+                           lambda c: (c.d.qpos, c.d.qvel, dict(p=p, pen_max=c.pen_max, veh_x=c.veh_x)),
+                           forces, advance, lambda d, aux: dict(qpos=d.qpos.copy(), qvel=d.qvel.copy()), nstep)
 
 
 def total_mass(lf: Legform | None = None) -> float:
@@ -493,5 +485,5 @@ def total_mass(lf: Legform | None = None) -> float:
 
 
 __all__ = ["Legform", "build", "knee_loads", "knee_qfrc", "contact_curves", "custom_forces", "physics_step",
-           "run_one", "simulate", "simulate_c", "total_mass", "KNEE_HEIGHT", "BENDING_CURVE", "SHEAR_CURVE",
-           "FLESH_CURVE"]
+           "make_step", "finalize", "rig", "simulate", "simulate_c", "total_mass", "KNEE_HEIGHT", "BENDING_CURVE",
+           "SHEAR_CURVE", "FLESH_CURVE"]
