@@ -1,4 +1,5 @@
-"""Build the isolated lower-limb MuJoCo model (MJCF text -> ``mujoco.MjModel``).
+"""Build the MuJoCo model of each setup (MJCF text -> ``mujoco.MjModel``): the isolated or standing limb,
+the full-body pedestrian and the Kajzer rig.
 
 The struck left leg, world z up, ground at z = 0; the vehicle travels in +x and
 strikes the lateral side of the leg, so the leg's medial direction is +x and
@@ -19,7 +20,7 @@ Bodies, proximal to distal::
 
 MuJoCo's own contact and constraints are disabled: every contact that matters
 (front-end - leg, condyle - plateau, foot - ground) is a force law in JAX
-(``mjxleg.physics.forces``), so the MJX step has no constraint solver, is cheap, and
+(``mjxleg.physics.forces``), so the step (ours or MJX's) has no constraint solver, is cheap, and
 is differentiable in reverse mode.  Ligaments are spatial tendons between
 sites, so MuJoCo computes (and renders) their lengths; their forces are
 computed in JAX.

@@ -12,7 +12,7 @@ Schema (every table is optional except the plan: exactly one of ``[grid]`` or ``
 
     [scenario]                             # Scenario fields (static: a change recompiles)
     anthropometry = "us50m"                # us50m | cn50m
-    setup = "isolated"                     # isolated | standing
+    setup = "isolated"                     # isolated | standing | full_body | kajzer
     frontend = "shape1"                    # shape0 .. shape3
     ligament_set = "wittek2000"            # wittek2000 | lenhart2015
     ankle_locked = false

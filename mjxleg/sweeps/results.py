@@ -1,6 +1,6 @@
 """Device -> host: metrics dicts to tidy pandas rows, with units at the edges (column names).
 
-Only this module (and ``io`` helpers) move data from device to host.
+Only this module moves data from device to host.
 """
 
 from __future__ import annotations
