@@ -509,21 +509,37 @@ def _inert_mul_cols(I, v):
     return jnp.stack(ang + lin, axis=-1)
 
 
-def acceleration(tree: Tree, s: Stage1, qfrc_applied, xfrc_applied):
-    """``qacc`` (nv,) from the stage-1 quantities, generalised forces ``qfrc_applied`` (nv,) and
-    body wrenches ``xfrc_applied`` (nbody, 6: force, torque at ``xipos``), as MJX
-    ``fwd_acceleration`` (passive + applied - bias, solved with the mass matrix)."""
-    nb = tree.nbody
-    dtype = qfrc_applied.dtype
-    # composite inertias, then the mass matrix M[i, j] = cdof_j . (crb_body(i) cdof_i) on the dof tree
-    crb = [s.cinert[b] for b in range(nb)]
-    for b in range(nb - 1, 0, -1):
+def composite_inertia(tree: Tree, s: Stage1) -> list:
+    """Composite rigid-body inertias (MuJoCo ``crb``): per body, the ``cinert`` of its subtree below the
+    world's children, a list of (10,) arrays (stack it for MuJoCo's (nbody, 10) ``d.crb``)."""
+    crb = [s.cinert[b] for b in range(tree.nbody)]
+    for b in range(tree.nbody - 1, 0, -1):
         p = tree.parent[b]
         if p > 0:
             crb[p] = crb[p] + crb[b]
+    return crb
+
+
+def dof_inertia(tree: Tree, s: Stage1, crb: list):
+    """``f`` (nv, 6): each dof's motion ``cdof`` times the composite inertia of its body, so that
+    ``M[i, j] = cdof_j . f_i`` for ``j`` an ancestor of dof ``i`` (or ``i``), armature aside."""
+    return _inert_mul_cols(jnp.stack([crb[b] for b in tree.dof_body]), s.cdof)
+
+
+def mass_matrix(tree: Tree, f, cdof, dtype):
+    """The dense joint-space mass matrix (MuJoCo ``mj_fullM`` of ``qM``) from :func:`dof_inertia`."""
+    low = sum(f[:, None, a] * cdof[None, :, a] for a in range(6)) * _dof_masks(tree)
+    return low + low.T - jnp.diag(jnp.diagonal(low)) + jnp.diag(jnp.asarray(tree.dof_armature, dtype))
+
+
+def applied_minus_bias(tree: Tree, s: Stage1, qfrc_applied, xfrc_applied):
+    """``qfrc_applied`` + the body wrenches ``xfrc_applied`` (nbody, 6: force, torque at ``xipos``)
+    mapped through the body Jacobians - the bias forces (RNE without acceleration: gravity, Coriolis,
+    centrifugal; MuJoCo ``qfrc_bias``).  With zero applied forces it is ``-qfrc_bias``."""
+    nb = tree.nbody
+    dtype = qfrc_applied.dtype
     dof_body = np.asarray(tree.dof_body)
     cdof = s.cdof
-    f = _inert_mul_cols(jnp.stack([crb[b] for b in tree.dof_body]), cdof)   # (nv, 6)
     # bias (RNE without acceleration) and external wrenches, one backward pass over the bodies
     g = tree.gravity
     acc_dof = s.cdof_dot * s.qvel[:, None]
@@ -544,7 +560,11 @@ def acceleration(tree: Tree, s: Stage1, qfrc_applied, xfrc_applied):
         if p > 0:
             F[p] = F[p] + F[b]
     Fd = jnp.stack([F[b] for b in tree.dof_body])                       # (nv, 6)
-    rhs = qfrc_applied + sum(cdof[:, a] * Fd[:, a] for a in range(6))
+    return qfrc_applied + sum(cdof[:, a] * Fd[:, a] for a in range(6))
+
+
+def add_passive(tree: Tree, s: Stage1, rhs, dtype):
+    """``rhs`` + the passive forces (MuJoCo ``qfrc_passive``): joint dampers and springs."""
     if any(tree.dof_damping):
         rhs = rhs - jnp.asarray(tree.dof_damping, dtype) * s.qvel
     springs = [(j.dadr, j.qadr, j.stiffness, j.qpos_spring[0]) for js in tree.joints for j in js
@@ -562,12 +582,25 @@ def acceleration(tree: Tree, s: Stage1, qfrc_applied, xfrc_applied):
                 angle = 2.0 * jnp.arctan2(n, dq[0])
                 angle = jnp.where(angle > jnp.pi, angle - 2.0 * jnp.pi, angle)
                 rhs = rhs.at[j.dadr:j.dadr + 3].add(-j.stiffness * vec * (angle / n))
+    return rhs
+
+
+def acceleration(tree: Tree, s: Stage1, qfrc_applied, xfrc_applied):
+    """``qacc`` (nv,) from the stage-1 quantities, generalised forces ``qfrc_applied`` (nv,) and
+    body wrenches ``xfrc_applied`` (nbody, 6: force, torque at ``xipos``), as MJX
+    ``fwd_acceleration`` (passive + applied - bias, solved with the mass matrix).
+
+    The stages (:func:`composite_inertia`, :func:`dof_inertia`, :func:`mass_matrix`,
+    :func:`applied_minus_bias`, :func:`add_passive`, :func:`solve_tree` / :func:`solve`) are
+    separate functions so that tests/test_engine_stages.py compares each against MuJoCo C."""
+    dtype = qfrc_applied.dtype
+    # composite inertias, then the mass matrix M[i, j] = cdof_j . (crb_body(i) cdof_i) on the dof tree
+    f = dof_inertia(tree, s, composite_inertia(tree, s))
+    rhs = add_passive(tree, s, applied_minus_bias(tree, s, qfrc_applied, xfrc_applied), dtype)
     if _FENCE:  # the batched forward rollout: the unrolled tree L'DL (fastest on XLA:CPU, compiles in ~20 s)
-        return solve_tree(tree, f, cdof, rhs)
+        return solve_tree(tree, f, s.cdof, rhs)
     # single or differentiated calls: the dense matrix and a Cholesky solve, whose gradient graph is small
-    low = sum(f[:, None, a] * cdof[None, :, a] for a in range(6)) * _dof_masks(tree)
-    M = low + low.T - jnp.diag(jnp.diagonal(low)) + jnp.diag(jnp.asarray(tree.dof_armature, dtype))
-    return solve(M, rhs)
+    return solve(mass_matrix(tree, f, s.cdof, dtype), rhs)
 
 
 def solve_tree(tree: Tree, f, cdof, rhs):
