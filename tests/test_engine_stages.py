@@ -167,7 +167,7 @@ CASES = pytest.mark.parametrize("setup,path", [(s, p) for s in SETUPS for p in P
 
 def _check(name, err, tol, setup, path, scale=None):
     print(f"{setup:9s} {path:5s} {name:12s} {err:.3g} (tol {tol:.0e})")
-    what = f" of scale {scale:.3g}" if scale is not None else ""
+    what = f" relative to the reference's scale {scale:.3g}" if scale is not None else ""
     assert err < tol, f"{setup}/{path}: {name} differs from MuJoCo C by {err:.3g}{what} (tolerance {tol:.0e})"
 
 
