@@ -527,7 +527,7 @@ def dof_inertia(tree: Tree, s: Stage1, crb: list):
 
 
 def mass_matrix(tree: Tree, f, cdof, dtype):
-    """The dense joint-space mass matrix (MuJoCo ``mj_fullM`` of ``qM``) from :func:`dof_inertia`."""
+    """The dense joint-space mass matrix (MuJoCo C: ``mj_fullM`` of ``d.M``) from :func:`dof_inertia`."""
     low = sum(f[:, None, a] * cdof[None, :, a] for a in range(6)) * _dof_masks(tree)
     return low + low.T - jnp.diag(jnp.diagonal(low)) + jnp.diag(jnp.asarray(tree.dof_armature, dtype))
 
