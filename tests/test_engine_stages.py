@@ -162,7 +162,11 @@ def _case(setup: str, path: str):
     return out, ref, dict(qpos=qpos.astype(float), qvel=qvel.astype(float), timestep=float(mj.opt.timestep))
 
 
-CASES = pytest.mark.parametrize("setup,path", [(s, p) for s in SETUPS for p in PATHS])
+# The full body's fenced program takes ~5 min to compile on 2 cores (34 s for the whole file once JAX's cache
+# holds it): that case runs in the slow tier (pytest -m slow), the other nine in the fast one.
+SLOW_CASES = {("full_body", "tree")}
+CASES = pytest.mark.parametrize("setup,path", [pytest.param(s, p, marks=pytest.mark.slow) if (s, p) in SLOW_CASES
+                                               else (s, p) for s in SETUPS for p in PATHS])
 
 
 def _check(name, err, tol, setup, path, scale=None):
