@@ -1,4 +1,4 @@
-"""Gradient check: ``jax.jacfwd`` through the full rollout against central finite differences.
+"""Gradient check: ``jax.jacfwd`` (and ``jax.grad``) through the full rollout against central finite differences.
 
 Run it in a process where float64 is on from the start (toggling x64 inside a process that has
 already run float32 JAX code is not supported by JAX)::
@@ -6,8 +6,9 @@ already run float32 JAX code is not supported by JAX)::
     JAX_ENABLE_X64=1 python -m mjxleg.gradcheck --duration 0.05
     JAX_ENABLE_X64=1 python -m mjxleg.gradcheck --rig          # the Kajzer bending rig
     JAX_ENABLE_X64=1 python -m mjxleg.gradcheck --fracture     # through a fracturing rollout
+    JAX_ENABLE_X64=1 python -m mjxleg.gradcheck --reverse      # reverse mode: run_one and checkpointed run_batch
 
-It prints a JSON object with the Jacobian, the finite differences and the relative errors.
+It prints a JSON object with the derivatives, the finite differences and the relative errors.
 """
 
 from __future__ import annotations
@@ -78,6 +79,91 @@ def check(duration: float = 0.015, x0=(2.0, 1.0), rel_step: float = 1e-4, damage
     return _jacobian_check(sc, base, PARAMS, METRICS, x0, rel_step)
 
 
+REVERSE_METRIC = "soft_femur_up_moment"
+
+
+def check_reverse(duration: float = 0.015, x0=(2.0, 1.0), x1=(3.0, 0.9), rel_step: float = 1e-4,
+                  damage_width: float = 0.02, anthropometry: str = "us50m") -> dict:
+    """Reverse mode: ``jax.grad`` of the smooth femur-up moment peak (N m) w.r.t. ``PARAMS`` against central FD.
+
+    (a) One rollout, ``rollout.run_one`` (no checkpointing) at ``x0``: the scalar is the peak
+    ``REVERSE_METRIC`` of that variant; its gradient is also taken by ``jax.jacfwd`` of the same
+    function, so that forward and reverse mode can be compared at one point.
+
+    (b) A batch of two variants, ``rollout.run_batch(..., checkpoint=True)``, variant 0 at ``x0`` and
+    variant 1 at ``x1``: the scalar is the sum over the batch of the peak, differentiated w.r.t. each
+    variant's own parameters (a (2, len(PARAMS)) gradient).  The variants are independent, so row
+    ``b`` is the gradient of variant ``b``'s peak; row 0 is the gradient of (a), and a second point
+    distinct from ``x0`` makes an exchange of the batch lanes visible.
+
+    The finite differences use the value of the same compiled ``value_and_grad`` program at the
+    perturbed points (one program per case, not two).
+
+    Args:
+      duration: simulated time (s).  x0, x1: the points (kg, -).  rel_step: FD step relative to the
+        perturbed coordinate.  damage_width: rupture-mask temperature.
+
+    Returns:
+      dict with dtype, metric, params, x0, xb (the batch points), and for (a) value (N m), grad
+      (jax.grad), grad_fwd (jax.jacfwd), fd (central differences), rel (|grad - fd| / |fd|) and
+      rel_fwd (|grad - grad_fwd| / |grad_fwd|); for (b) the same with the suffix ``_batch``
+      (value_batch: the peak of each variant; rel_fwd_batch compares row 0 with grad_fwd).
+    """
+    from mujoco import mjx
+
+    import mjxleg
+    from mjxleg import rollout
+    from mjxleg.model.params import broadcast
+
+    sc = _one_record(dict(anthropometry=anthropometry, duration=duration))
+    lm = sc.model()
+    m0 = mjx.put_model(lm.mj, impl="jax")
+    base = jax.tree_util.tree_map(jnp.asarray, mjxleg.default_params()).replace(damage_width=damage_width)
+    nb = 2
+    base_b = broadcast(base, nb)
+
+    def f_one(x):
+        p = base.replace(**{name: x[i] for i, name in enumerate(PARAMS)})
+        met, _ = rollout.run_one(lm, sc, m0, p)
+        return met[REVERSE_METRIC]
+
+    def f_batch(xb):   # xb: (nb, len(PARAMS)); returns (sum over the batch, per-variant peaks)
+        pb = base_b.replace(**{name: xb[:, i] for i, name in enumerate(PARAMS)})
+        met, _ = rollout.run_batch(lm, sc, m0, pb, checkpoint=True)
+        return jnp.sum(met[REVERSE_METRIC]), met[REVERSE_METRIC]
+
+    def central(fv, x):
+        """Central differences of the scalar ``fv(x)`` w.r.t. every element of ``x``."""
+        fd = np.zeros(x.shape)
+        for j in np.ndindex(x.shape):
+            h = rel_step * float(x[j])
+            fd[j] = (float(fv(x.at[j].add(h))) - float(fv(x.at[j].add(-h)))) / (2 * h)
+        return fd
+
+    x = jnp.asarray(x0, dtype=float)
+    vg_one = jax.jit(jax.value_and_grad(f_one))
+    y0, g = vg_one(x)
+    g = np.asarray(g)
+    g_fwd = np.asarray(jax.jit(jax.jacfwd(f_one))(x))
+    fd = central(lambda v: vg_one(v)[0], x)
+
+    xb = jnp.asarray([x0, x1], dtype=float)
+    vg_batch = jax.jit(jax.value_and_grad(f_batch, has_aux=True))
+    (_, yb), gb = vg_batch(xb)
+    gb = np.asarray(gb)
+    fd_b = central(lambda v: vg_batch(v)[0][0], xb)
+
+    def rel(a, b):
+        return (np.abs(a - b) / np.abs(b)).tolist()
+
+    return {"dtype": str(y0.dtype), "duration": sc.duration, "metric": REVERSE_METRIC, "params": tuple(PARAMS),
+            "x0": [float(v) for v in x0], "xb": np.asarray(xb).tolist(),
+            "value": float(y0), "grad": g.tolist(), "grad_fwd": g_fwd.tolist(), "fd": fd.tolist(),
+            "rel": rel(g, fd), "rel_fwd": rel(g, g_fwd),
+            "value_batch": np.asarray(yb).tolist(), "grad_batch": gb.tolist(), "fd_batch": fd_b.tolist(),
+            "rel_batch": rel(gb, fd_b), "rel_fwd_batch": rel(gb[0], g_fwd)}
+
+
 RIG_METRICS = ("soft_pmcl_rupture_time", "support_force")
 RIG_PARAMS = ("lig_rupture_strain", "support_stiffness")
 
@@ -120,8 +206,11 @@ def main(argv=None) -> int:
     what = ap.add_mutually_exclusive_group()
     what.add_argument("--rig", action="store_true", help="check the Kajzer bending rig (check_kajzer) instead")
     what.add_argument("--fracture", action="store_true", help="check a fracturing rollout (check_fracture) instead")
+    what.add_argument("--reverse", action="store_true",
+                      help="check reverse mode, jax.grad through run_one and checkpointed run_batch (check_reverse)")
     args = ap.parse_args(argv)
-    fn = check_kajzer if args.rig else check_fracture if args.fracture else check
+    fn = (check_kajzer if args.rig else check_fracture if args.fracture
+          else check_reverse if args.reverse else check)
     print(json.dumps(fn(**({} if args.duration is None else {"duration": args.duration}))))
     return 0
 

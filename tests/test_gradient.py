@@ -1,6 +1,8 @@
 """Gradients through the full rollout against central finite differences, in float64.
 
 Reference: central differences of the same rollout, relative step 1e-4 (``mjxleg.gradcheck``).
+Forward mode (``jax.jacfwd``) in the fast tier; reverse mode (``jax.grad`` through ``run_one`` and
+through the checkpointed ``run_batch``) in the slow tier.
 The metrics are the smooth (log-sum-exp) peaks of the femur-up moment and of the MCL elongation;
 the parameters are the buttock mass and the ligament stiffness scale.  ``damage_width`` 0.02 is
 the wide rupture temperature calibration starts from.  float64 must be on from the start of a
@@ -13,19 +15,30 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 REL_TOL = 0.05      # the gradient tolerance: relative error <= 5 %
 DURATION = 0.015    # s; the same check over the full 50 ms gave a max relative error of 0.24 %
+AD_REL_TOL = 1e-6   # jax.grad against jax.jacfwd: both exact derivatives of one program; measured <= 2e-14
+MIN_ELASTICITY = 0.01   # |d ln(peak) / d ln(param)| floor: each peak really depends on each parameter
+REVERSE_TIMEOUT = 2400.0    # s; measured: 10 min without caches on 2 busy cores, nearly all compiling
 
 
-def _gradcheck(*args):
-    """Run ``python -m mjxleg.gradcheck ARGS`` with float64 on from the start; (result, J, J_fd, rel)."""
+def _run_gradcheck(*args, timeout: float = 1200.0) -> dict:
+    """Run ``python -m mjxleg.gradcheck ARGS`` with float64 on from the start; the JSON result.
+    ``timeout``: s."""
     env = dict(os.environ, JAX_ENABLE_X64="1")
     out = subprocess.run([sys.executable, "-m", "mjxleg.gradcheck", *args],
-                         capture_output=True, text=True, env=env, timeout=1200)
+                         capture_output=True, text=True, env=env, timeout=timeout)
     assert out.returncode == 0, out.stderr[-3000:]
     r = json.loads(out.stdout.strip().splitlines()[-1])
     assert r["dtype"] == "float64"
+    return r
+
+
+def _gradcheck(*args):
+    """Run ``python -m mjxleg.gradcheck ARGS`` (a Jacobian check); (result, J, J_fd, rel)."""
+    r = _run_gradcheck(*args)
     J, J_fd, rel = (np.array(r[k]) for k in ("J", "J_fd", "rel"))
     print(f"\njacfwd (rows {r['metrics']}, cols {r['params']}):\n{J}\ncentral FD:\n{J_fd}\nrelative error:\n{rel}")
     return r, J, J_fd, rel
@@ -59,3 +72,32 @@ def test_fracturing_rollout_gradients_match_central_differences_float64():
     assert J[1, 1] > 0                                  # a slower decay leaves more stiffness
     assert np.all(np.abs(J_fd) > 0), J_fd
     assert rel.max() <= REL_TOL, rel
+
+
+
+@pytest.mark.slow
+def test_reverse_mode_matches_central_differences_and_jacfwd_float64():
+    """``jax.grad`` of the smooth femur-up moment peak w.r.t. the buttock mass and the ligament
+    stiffness scale, (a) through ``run_one`` at (2 kg, 1) and (b) through ``run_batch(checkpoint=True)``
+    on two variants, (2 kg, 1) and (3 kg, 0.9), of the batch sum w.r.t. each variant's parameters:
+    both against central differences of the same scalar, and against ``jax.jacfwd`` at (2 kg, 1).
+    Measured over 15 ms: max relative error 7e-9 against the differences, 2e-14 against jacfwd;
+    elasticities of the peak 0.02-0.13.  Slow: the three compiles (the checkpointed batch gradient
+    alone took 5 min on 2 busy cores); the 15 rollouts, with their reverse passes, take ~15 s."""
+    r = _run_gradcheck("--reverse", "--duration", str(DURATION), timeout=REVERSE_TIMEOUT)
+    g, g_fwd, fd = (np.array(r[k]) for k in ("grad", "grad_fwd", "fd"))
+    gb, fd_b = np.array(r["grad_batch"]), np.array(r["fd_batch"])
+    xb, yb = np.array(r["xb"]), np.array(r["value_batch"])
+    print(f"\n{r['metric']} w.r.t. {r['params']}\n(a) run_one at {r['x0']}: value {r['value']} N m\n"
+          f"  grad {g}\n  jacfwd {g_fwd}\n  FD {fd}\n  rel {r['rel']}  rel vs jacfwd {r['rel_fwd']}\n"
+          f"(b) run_batch(checkpoint=True) at {xb.tolist()}: values {yb} N m\n"
+          f"  grad {gb.tolist()}\n  FD {fd_b.tolist()}\n  rel {r['rel_batch']}  row 0 vs jacfwd {r['rel_fwd_batch']}")
+    assert np.all(np.isfinite(g)) and np.all(np.isfinite(gb))
+    # well away from zero: each peak's elasticity w.r.t. each parameter exceeds MIN_ELASTICITY
+    assert np.all(np.abs(fd * np.array(r["x0"]) / r["value"]) > MIN_ELASTICITY), fd
+    assert np.all(np.abs(fd_b * xb / yb[:, None]) > MIN_ELASTICITY), fd_b
+    assert max(r["rel"]) <= REL_TOL, r["rel"]                    # (a) against central differences
+    assert np.max(r["rel_batch"]) <= REL_TOL, r["rel_batch"]    # (b) against central differences
+    assert max(r["rel_fwd"]) <= AD_REL_TOL, r["rel_fwd"]              # (a) reverse against forward mode
+    assert max(r["rel_fwd_batch"]) <= AD_REL_TOL, r["rel_fwd_batch"]  # (b) variant 0 against forward mode
+    assert not np.allclose(gb[0], gb[1], rtol=REL_TOL)  # the two variants' gradients differ (no lane mix-up)
