@@ -83,7 +83,7 @@ REVERSE_METRIC = "soft_femur_up_moment"
 
 
 def check_reverse(duration: float = 0.015, x0=(2.0, 1.0), x1=(3.0, 0.9), rel_step: float = 1e-4,
-                  damage_width: float = 0.02, anthropometry: str = "us50m") -> dict:
+                  damage_width: float = 0.02, anthropometry: str = "us50m", forward: bool = True) -> dict:
     """Reverse mode: ``jax.grad`` of the smooth femur-up moment peak (N m) w.r.t. ``PARAMS`` against central FD.
 
     (a) One rollout, ``rollout.run_one`` (no checkpointing) at ``x0``: the scalar is the peak
@@ -101,13 +101,15 @@ def check_reverse(duration: float = 0.015, x0=(2.0, 1.0), x1=(3.0, 0.9), rel_ste
 
     Args:
       duration: simulated time (s).  x0, x1: the points (kg, -).  rel_step: FD step relative to the
-        perturbed coordinate.  damage_width: rupture-mask temperature.
+        perturbed coordinate.  damage_width: rupture-mask temperature.  forward: also take ``jax.jacfwd``
+        at ``x0`` (one more compile; ``--no-forward`` leaves it out).
 
     Returns:
       dict with dtype, metric, params, x0, xb (the batch points), and for (a) value (N m), grad
       (jax.grad), grad_fwd (jax.jacfwd), fd (central differences), rel (|grad - fd| / |fd|) and
       rel_fwd (|grad - grad_fwd| / |grad_fwd|); for (b) the same with the suffix ``_batch``
-      (value_batch: the peak of each variant; rel_fwd_batch compares row 0 with grad_fwd).
+      (value_batch: the peak of each variant; rel_fwd_batch compares row 0 with grad_fwd).  Without
+      ``forward``, grad_fwd, rel_fwd and rel_fwd_batch are None.
     """
     from mujoco import mjx
 
@@ -144,7 +146,7 @@ def check_reverse(duration: float = 0.015, x0=(2.0, 1.0), x1=(3.0, 0.9), rel_ste
     vg_one = jax.jit(jax.value_and_grad(f_one))
     y0, g = vg_one(x)
     g = np.asarray(g)
-    g_fwd = np.asarray(jax.jit(jax.jacfwd(f_one))(x))
+    g_fwd = np.asarray(jax.jit(jax.jacfwd(f_one))(x)) if forward else None
     fd = central(lambda v: vg_one(v)[0], x)
 
     xb = jnp.asarray([x0, x1], dtype=float)
@@ -158,10 +160,10 @@ def check_reverse(duration: float = 0.015, x0=(2.0, 1.0), x1=(3.0, 0.9), rel_ste
 
     return {"dtype": str(y0.dtype), "duration": sc.duration, "metric": REVERSE_METRIC, "params": tuple(PARAMS),
             "x0": [float(v) for v in x0], "xb": np.asarray(xb).tolist(),
-            "value": float(y0), "grad": g.tolist(), "grad_fwd": g_fwd.tolist(), "fd": fd.tolist(),
-            "rel": rel(g, fd), "rel_fwd": rel(g, g_fwd),
+            "value": float(y0), "grad": g.tolist(), "grad_fwd": None if g_fwd is None else g_fwd.tolist(),
+            "fd": fd.tolist(), "rel": rel(g, fd), "rel_fwd": None if g_fwd is None else rel(g, g_fwd),
             "value_batch": np.asarray(yb).tolist(), "grad_batch": gb.tolist(), "fd_batch": fd_b.tolist(),
-            "rel_batch": rel(gb, fd_b), "rel_fwd_batch": rel(gb[0], g_fwd)}
+            "rel_batch": rel(gb, fd_b), "rel_fwd_batch": None if g_fwd is None else rel(gb[0], g_fwd)}
 
 
 RIG_METRICS = ("soft_pmcl_rupture_time", "support_force")
@@ -208,10 +210,15 @@ def main(argv=None) -> int:
     what.add_argument("--fracture", action="store_true", help="check a fracturing rollout (check_fracture) instead")
     what.add_argument("--reverse", action="store_true",
                       help="check reverse mode, jax.grad through run_one and checkpointed run_batch (check_reverse)")
+    ap.add_argument("--no-forward", action="store_true",
+                    help="with --reverse: leave out the comparison with jax.jacfwd (one compile less)")
     args = ap.parse_args(argv)
     fn = (check_kajzer if args.rig else check_fracture if args.fracture
           else check_reverse if args.reverse else check)
-    print(json.dumps(fn(**({} if args.duration is None else {"duration": args.duration}))))
+    kw = {} if args.duration is None else {"duration": args.duration}
+    if args.reverse and args.no_forward:
+        kw["forward"] = False
+    print(json.dumps(fn(**kw)))
     return 0
 
 

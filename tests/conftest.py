@@ -5,15 +5,44 @@ distinct scenarios small."""
 import contextlib
 import gc
 import importlib
+import os
+import shutil
+import tempfile
 
 import pytest
 
-import mjxleg
-from mjxleg.entry import setup_process
+# The test run's own cache folder, never the user's ~/.cache: ``$MJXLEG_TEST_CACHE_DIR`` when it is set
+# (.ci/run sets one fresh folder for both tiers and the pytest-xdist workers inherit it), else a new
+# temporary folder, removed when the run ends.  ``MJXLEG_CACHE_DIR`` points there, so the subprocesses of
+# the tests (the CLI, the kill/resume children, the notebooks) use it too.
+TEST_CACHE_ENV = "MJXLEG_TEST_CACHE_DIR"
+_OWN_CACHE = not os.environ.get(TEST_CACHE_ENV)
+if _OWN_CACHE:
+    os.environ[TEST_CACHE_ENV] = tempfile.mkdtemp(prefix="mjxleg-test-cache-")
+CACHE_DIR = os.environ[TEST_CACHE_ENV]
+os.environ["MJXLEG_CACHE_DIR"] = CACHE_DIR
+
+import mjxleg  # noqa: E402
+from mjxleg.entry import setup_process  # noqa: E402
 
 # The test run is an entry point, as the mjxleg command is: the headless GL backend, the persistent caches
 # (importing mjxleg does neither).
 setup_process()
+
+
+MAX_WORKERS = 4   # pytest-xdist's -n auto (pyproject.toml): each worker holds ~2 GB of compiled programs
+
+
+def pytest_xdist_auto_num_workers(config):
+    """``-n auto``: one worker per core, at most ``MAX_WORKERS``."""
+    return max(1, min(os.cpu_count() or 1, MAX_WORKERS))
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """Remove the temporary cache folder this run made (not one given in ``$MJXLEG_TEST_CACHE_DIR``; not
+    from a pytest-xdist worker, whose controller made it)."""
+    if _OWN_CACHE and not os.environ.get("PYTEST_XDIST_WORKER"):
+        shutil.rmtree(CACHE_DIR, ignore_errors=True)
 
 # The short scenario the MJX-vs-C, sweep and recompile tests share: 20 ms, every step recorded.
 SHORT = mjxleg.Scenario(anthropometry="us50m", setup="isolated", frontend="shape1", duration=0.020,

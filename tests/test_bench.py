@@ -59,6 +59,7 @@ def test_max_relerr_names_the_worst_metric():
     assert where == "y" and err == pytest.approx(1.0 / 9.0)
 
 
+@pytest.mark.slow
 def test_worker_layout_runs_every_variant():
     """The first worker traces (or loads) the program alone; the second loads it, tracing nothing."""
     r = bench.forward_workers({"duration": 0.002}, 4, workers=2, chunk=2)

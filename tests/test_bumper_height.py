@@ -28,6 +28,7 @@ def quick(tmp_path_factory):
     return out, study.run(out, quick=True)
 
 
+@pytest.mark.slow
 def test_quick_study_table_and_plots(quick):
     """The study's columns are all there, in its order; one row per quick case; each bumper sits at its model's knee
     height + offset (1e-3 mm); the plots exist (size > 0)."""
@@ -45,6 +46,7 @@ def test_quick_study_table_and_plots(quick):
         assert (out / name).stat().st_size > 0, name
 
 
+@pytest.mark.slow
 def test_simplified_bumper_only_the_bumper_strikes(quick):
     """The BLE and the lower stiffener are parked out of reach: they carry exactly 0 kN in every case."""
     _, summary = quick
@@ -53,6 +55,7 @@ def test_simplified_bumper_only_the_bumper_strikes(quick):
     assert float(p.ble_setback) == float(p.lbs_setback) == study.PARKED_SETBACK
 
 
+@pytest.mark.slow
 def test_regulation_columns_are_the_criteria_of_the_row(quick):
     """eevc_pass is criteria.eevc_pass of the row's shear, bending and tibia acceleration; the legform has no
     ligament or tibia gauges, so its Flex-PLI outcomes are NA; the human's come from criteria (exact)."""

@@ -356,6 +356,7 @@ def test_bad_input_names_the_field(call, field):
 # ----------------------------------------------------------------------------------------------
 # the quick study (one compiled rollout of the four configurations, 10 ms)
 # ----------------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_quick_study_writes_the_summary(tmp_path):
     """``mjxleg run bunketorp1983 --quick``: summary.csv has exactly the required columns (the study's list, in its
     order), then the seed's published values and our extras; one row per configuration of Table 2; the published

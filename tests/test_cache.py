@@ -9,7 +9,9 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
+import jax
 import pytest
 
 from mjxleg import cli
@@ -87,3 +89,15 @@ def test_unstamped_jax_entries_get_their_last_use(tmp_path):
     tracecache._stamp_last_use(tmp_path)
     assert int.from_bytes((tmp_path / "k1-atime").read_bytes(), "little") == 1_000_000_000_123
     assert int.from_bytes((tmp_path / "k2-atime").read_bytes(), "little") == 7
+
+
+def test_the_test_run_uses_its_own_cache_folder():
+    """The tests' caches are the run's own folder (tests/conftest.py), never the user's ``~/.cache``: JAX's
+    compilation cache, the trace cache and what a subprocess of a test inherits all point there."""
+    from conftest import CACHE_DIR
+
+    user = (Path.home() / ".cache").resolve()
+    assert Path(jax.config.jax_compilation_cache_dir).resolve() == Path(CACHE_DIR).resolve()
+    assert tracecache.directory().resolve() == Path(CACHE_DIR).resolve() / tracecache.SUBDIR
+    assert os.environ[tracecache.CACHE_DIR_ENV] == CACHE_DIR
+    assert not Path(CACHE_DIR).resolve().is_relative_to(user), CACHE_DIR

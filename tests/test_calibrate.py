@@ -69,6 +69,7 @@ def fit(reference) -> CalibrationResult:
     return calibrate(SCENARIO, free=FREE, reference=reference, starts=STARTS, steps=STEPS, **RECIPE)
 
 
+@pytest.mark.slow
 def test_recovers_known_buttock_mass_and_ligament_stiffness(fit):
     """Reference: the model at TRUTH; tolerance RECOVERY_TOL relative, for each of the 2 starts."""
     print("\n" + fit.per_start().to_string())
@@ -92,6 +93,7 @@ def test_recovers_known_buttock_mass_and_ligament_stiffness(fit):
     assert np.all(fit.values_history >= 0) and set(fit.metrics) == set(METRICS)
 
 
+@pytest.mark.slow
 def test_second_call_does_not_recompile(fit, reference):
     """Same structure, other starts, bounds and reference values: the trace counter must not move.
 
@@ -113,6 +115,7 @@ def test_second_call_does_not_recompile(fit, reference):
     assert np.all(r.final_values[:, 0] > r.start_values[:, 0])   # pushed towards the upper bound
 
 
+@pytest.mark.slow
 def test_loss_gradient_matches_central_differences(reference):
     """Reference: central differences of the same loss (relative step FD_REL_STEP); tolerance FD_REL_TOL."""
     center = loss_and_grad(SCENARIO, free=FREE, reference=reference, at=np.stack([FD_POINT, TRUTH]), **RECIPE)

@@ -56,6 +56,7 @@ def reference(cases):
     return [{"bumper_force": float(v)} for v in f]
 
 
+@pytest.mark.slow
 def test_transform_and_case_order_match_a_plain_rollout(cases, reference):
     """Reference: rollout.compiled_rollout of the two cases with bumper_stiffness_scale = 2**TRUTH set directly;
     tolerance SAME_PATH_REL."""
@@ -66,6 +67,7 @@ def test_transform_and_case_order_match_a_plain_rollout(cases, reference):
     assert df["bumper_force_kN"].to_numpy(float) == pytest.approx(got, rel=SAME_PATH_REL)
 
 
+@pytest.mark.slow
 def test_multicase_fit_recovers_the_known_optimum(cases, reference):
     """Reference: the model at TRUTH in both cases; tolerance RECOVERY_TOL (log2 units) from each start."""
     r = calibrate(SCENARIO, cases, free=FREE, reference=reference, starts=STARTS, steps=STEPS, bounds=BOUNDS,

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pytest
 
 import mjxleg
 from mjxleg.sweeps import distributed, results, runner
@@ -29,6 +30,7 @@ def assert_same(a: pd.DataFrame, b: pd.DataFrame) -> None:
                                        atol=1e-9, err_msg=col)
 
 
+@pytest.mark.slow
 def test_local_cluster_equals_in_process(tmp_path):
     cfg = load_config(CONFIG)
     # a plan with one variant poisoned by a NaN damping, through the unvalidated internal path

@@ -2,14 +2,15 @@
 
 Reference: MJX's ``fwd_position`` + ``fwd_velocity`` + ``fwd_acceleration`` + ``euler`` (the
 ``engine="mjx"`` path of ``rollout.physics_step``), at a perturbed state with non-zero velocities
-and applied forces, for every set-up (free, ball, slide and hinge joints; branched tree; joint
-springs and dampers of the Kajzer rig).  MuJoCo C is the reference of the whole rollout in
-tests/test_mujoco_c.py, which runs the default engine.
+and applied forces, for the isolated limb (free, slide and hinge joints) and the Kajzer rig (a ball joint; joint
+springs and dampers).  MuJoCo C is the reference of the engine, stage by
+stage for every set-up and path (tests/test_engine_stages.py), and of the whole rollout
+(tests/test_mujoco_c.py); the batched fenced rollout is checked against the unbatched one in
+tests/test_sweep.py.
 Tolerances (float32): positions 1e-5 m, orientations 1e-5, velocities 1e-4 of their scale,
 accelerations 1e-3 of their scale (measured: ~1e-7, ~1e-7, ~1e-6, ~1e-5).
 """
 
-import dataclasses
 
 import jax
 import jax.numpy as jnp
@@ -18,7 +19,6 @@ import numpy as np
 import pytest
 from mujoco import mjx
 
-from mjxleg import rollout
 from mjxleg.errors import ParamError
 from mjxleg.model.scenario import Scenario
 from mjxleg.physics import dynamics
@@ -79,7 +79,8 @@ def _both(sc, seed=0, butt_mass=2.5):
     return lm, fast(qpos, qvel, qfrc, xfrc), ref(qpos, qvel, qfrc, xfrc), qvel
 
 
-@pytest.mark.parametrize("setup", ["isolated", "standing", "full_body", "kajzer"])
+@pytest.mark.parametrize("setup", ["isolated", "kajzer"])
+@pytest.mark.slow
 def test_step_matches_mjx(setup):
     sc = Scenario(setup=setup) if setup != "kajzer" else Scenario(setup="kajzer", ankle_locked=True)
     lm, (out, qpos1, qvel1), (ref, qpos1_r, qvel1_r), qvel0 = _both(sc)
@@ -102,22 +103,6 @@ def test_step_matches_mjx(setup):
     assert err < POS_ATOL, f"{setup}: integrated qpos differs by {err:.3g}"
 
 
-def test_batched_rollout_matches_mjx_engine():
-    """The whole batched rollout (fenced per-body kinematics, batch-minor carry) against the MJX engine."""
-    base = Scenario(anthropometry="cn50m", duration=0.004, record=("qpos", "part_force"), record_every=4)
-    out = {}
-    import mjxleg
-
-    for eng in ("tree", "mjx"):
-        sc = dataclasses.replace(base, engine=eng)
-        df = mjxleg.sweep(sc, {"butt_mass": np.array([0.0, 7.0])}, chunk_size=2, progress=False)
-        out[eng] = df
-    for col in ("bumper_force_kN", "femur_mid_moment_Nm", "mcl_elongation_mm"):
-        a, b = out["tree"][col].to_numpy(), out["mjx"][col].to_numpy()
-        assert np.all(np.abs(a - b) <= 1e-3 * np.abs(b).max() + 1e-6), f"{col}: tree {a} against mjx {b}"
-    assert out["tree"]["bumper_force_kN"].min() > 0.5  # 4 ms is into the impact
-
-
 def test_unsupported_features_are_named():
     lm = Scenario().model()
     m = mujoco.MjModel.from_xml_string(lm.xml)
@@ -130,15 +115,3 @@ def test_unsupported_features_are_named():
 def test_unknown_engine_is_refused():
     with pytest.raises(ParamError, match="engine must be one of"):
         Scenario(engine="warp")
-
-
-def test_batch_of_one_and_unbatched_paths_agree():
-    """``compiled_rollout`` runs a batch of one unbatched (no fence) and larger batches fenced."""
-    import mjxleg
-
-    sc = Scenario(anthropometry="cn50m", duration=0.004)
-    one = mjxleg.sweep(sc, {"butt_mass": np.array([3.0])}, chunk_size=1, progress=False)
-    two = mjxleg.sweep(sc, {"butt_mass": np.array([3.0, 3.0])}, chunk_size=2, progress=False)
-    for col in ("bumper_force_kN", "tibia_up_moment_Nm"):
-        assert abs(one[col].iloc[0] - two[col].iloc[0]) <= 1e-4 * abs(two[col].iloc[0]) + 1e-6
-    assert len(rollout.compiled_rollout(sc)._jitted) == 2   # two programs: the batch of one and of two

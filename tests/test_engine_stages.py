@@ -162,9 +162,12 @@ def _case(setup: str, path: str):
     return out, ref, dict(qpos=qpos.astype(float), qvel=qvel.astype(float), timestep=float(mj.opt.timestep))
 
 
-# The full body's fenced program takes ~5 min to compile on 2 cores (34 s for the whole file once JAX's cache
-# holds it): that case runs in the slow tier (pytest -m slow), the other nine in the fast one.
-SLOW_CASES = {("full_body", "tree")}
+# The fenced programs of the human models take 25 s (Kajzer rig) to ~5 min (full body) each to compile on 2
+# cores, the dense ones and the legform's fenced one 2-19 s (measured with an empty cache).  The fast tier,
+# which compiles everything afresh in its own cache, runs every dense case and the legform's fenced one; the
+# fenced human cases run in the slow tier (pytest -m slow).  The fast tier's sweep test
+# (tests/test_sweep.py) runs the fenced path of the isolated limb against simulate()'s dense one.
+SLOW_CASES = {("isolated", "tree"), ("standing", "tree"), ("full_body", "tree"), ("kajzer", "tree")}
 CASES = pytest.mark.parametrize("setup,path", [pytest.param(s, p, marks=pytest.mark.slow) if (s, p) in SLOW_CASES
                                                else (s, p) for s in SETUPS for p in PATHS])
 

@@ -128,6 +128,7 @@ def test_ligament_ais_table1_boundaries(strain, ais):
     assert int(metrics.ligament_ais(np.float32(strain))) == ais  # float32 strains from the rollout
 
 
+@pytest.mark.slow
 def test_rollout_fractures_the_tibia_and_reports_it():
     """In the rollout (isolated cn50m limb, Shape 1, 40 km/h, 10 ms): with a 2 kN tibia floor
     and a 6 kN instant force (T = 3.4 ms at the ~3.6 kN section loads of this impact) the tibia fractures

@@ -48,6 +48,7 @@ def test_full_body_mass_and_geometry(anthro):
     assert len(lm.limbs) == 2 and len(lm.contact_body) == 20 and len(lm.passive_dof) == 12
 
 
+@pytest.mark.slow
 def test_right_leg_is_the_mirror_of_the_left():
     """Same knee equilibrium and ligament lengths on both legs (mirrored joint axes and sites)."""
     import jax
@@ -69,6 +70,7 @@ def test_right_leg_is_the_mirror_of_the_left():
     assert lm.limbs[0].condyle_local[0, 0] > 0 > lm.limbs[1].condyle_local[0, 0]
 
 
+@pytest.mark.slow
 def test_full_body_mjx_matches_mujoco_c():
     p = mjxleg.make_params({}, hip_height=FULL.hip_height)
     r = mjxleg.simulate(FULL, p)
@@ -78,6 +80,7 @@ def test_full_body_mjx_matches_mujoco_c():
     assert c["part_force"][:, 0].max() > 2000.0   # the bumper struck within the window
 
 
+@pytest.mark.slow
 def test_full_body_impact_is_sane():
     """40 km/h, Shape 1: the leg is struck and carried, the pedestrian is pushed and the vehicle barely slows."""
     sc = mjxleg.Scenario(anthropometry="cn50m", setup="full_body", frontend="shape1", duration=0.05,

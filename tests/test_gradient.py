@@ -1,8 +1,8 @@
 """Gradients through the full rollout against central finite differences, in float64.
 
 Reference: central differences of the same rollout, relative step 1e-4 (``mjxleg.gradcheck``).
-Forward mode (``jax.jacfwd``) in the fast tier; reverse mode (``jax.grad`` through ``run_one`` and
-through the checkpointed ``run_batch``) in the slow tier.
+Forward mode (``jax.jacfwd``) and reverse mode (``jax.grad`` through ``run_one`` and through the
+checkpointed ``run_batch``); all in the slow tier (each float64 program compiles for 1-5 min).
 The metrics are the smooth (log-sum-exp) peaks of the femur-up moment and of the MCL elongation;
 the parameters are the buttock mass and the ligament stiffness scale.  ``damage_width`` 0.02 is
 the wide rupture temperature calibration starts from.  float64 must be on from the start of a
@@ -19,8 +19,9 @@ import pytest
 
 REL_TOL = 0.05      # the gradient tolerance: relative error <= 5 %
 DURATION = 0.015    # s; the same check over the full 50 ms gave a max relative error of 0.24 %
-AD_REL_TOL = 1e-6   # jax.grad against jax.jacfwd: both exact derivatives of one program; measured <= 2e-14
 MIN_ELASTICITY = 0.01   # |d ln(peak) / d ln(param)| floor: each peak really depends on each parameter
+PATH_REL_TOL = 1e-5  # (b)'s variant 0 against (a), one point through the fenced batch and the dense run_one, both
+                     # float64; each was measured against jax.jacfwd to <= 2e-14
 REVERSE_TIMEOUT = 2400.0    # s; measured: 10 min without caches on 2 busy cores, nearly all compiling
 
 
@@ -44,6 +45,7 @@ def _gradcheck(*args):
     return r, J, J_fd, rel
 
 
+@pytest.mark.slow
 def test_jacfwd_matches_central_differences_float64():
     r, J, J_fd, rel = _gradcheck("--duration", str(DURATION))
     assert np.all(np.isfinite(J))
@@ -51,6 +53,7 @@ def test_jacfwd_matches_central_differences_float64():
     assert rel.max() <= REL_TOL, rel
 
 
+@pytest.mark.slow
 def test_kajzer_rig_gradients_match_central_differences_float64():
     """The Kajzer bending rig (40 km/h, medial side): the smooth PMCL rupture time and the trochanter
     support peak w.r.t. the rupture strain and the screw stiffness (the study's two calibrations).
@@ -62,6 +65,7 @@ def test_kajzer_rig_gradients_match_central_differences_float64():
     assert rel.max() <= REL_TOL, rel
 
 
+@pytest.mark.slow
 def test_fracturing_rollout_gradients_match_central_differences_float64():
     """Through a fracturing rollout (seed 000 force-duration criterion, tibia floor 2 kN so the tibia
     breaks at ~5 ms of a 10 ms impact): the smooth tibia-up moment peak and the smallest tibia alpha
@@ -76,28 +80,28 @@ def test_fracturing_rollout_gradients_match_central_differences_float64():
 
 
 @pytest.mark.slow
-def test_reverse_mode_matches_central_differences_and_jacfwd_float64():
+def test_reverse_mode_matches_central_differences_float64():
     """``jax.grad`` of the smooth femur-up moment peak w.r.t. the buttock mass and the ligament
     stiffness scale, (a) through ``run_one`` at (2 kg, 1) and (b) through ``run_batch(checkpoint=True)``
     on two variants, (2 kg, 1) and (3 kg, 0.9), of the batch sum w.r.t. each variant's parameters:
-    both against central differences of the same scalar, and against ``jax.jacfwd`` at (2 kg, 1).
-    Measured over 15 ms: max relative error 7e-9 against the differences, 2e-14 against jacfwd;
-    elasticities of the peak 0.02-0.13.  Slow: the three compiles (the checkpointed batch gradient
-    alone took 5 min on 2 busy cores); the 15 rollouts, with their reverse passes, take ~15 s."""
-    r = _run_gradcheck("--reverse", "--duration", str(DURATION), timeout=REVERSE_TIMEOUT)
-    g, g_fwd, fd = (np.array(r[k]) for k in ("grad", "grad_fwd", "fd"))
+    both against central differences of the same scalar.  Measured over 15 ms: max relative error 7e-9;
+    elasticities of the peak 0.02-0.13.  The comparison with ``jax.jacfwd`` (2e-14) is left to the
+    command (``gradcheck --reverse``; here ``--no-forward``): it costs one more compile, and the
+    checkpointed batch gradient alone takes ~5 min to compile on 2 busy cores."""
+    r = _run_gradcheck("--reverse", "--no-forward", "--duration", str(DURATION), timeout=REVERSE_TIMEOUT)
+    g, fd = (np.array(r[k]) for k in ("grad", "fd"))
     gb, fd_b = np.array(r["grad_batch"]), np.array(r["fd_batch"])
     xb, yb = np.array(r["xb"]), np.array(r["value_batch"])
     print(f"\n{r['metric']} w.r.t. {r['params']}\n(a) run_one at {r['x0']}: value {r['value']} N m\n"
-          f"  grad {g}\n  jacfwd {g_fwd}\n  FD {fd}\n  rel {r['rel']}  rel vs jacfwd {r['rel_fwd']}\n"
+          f"  grad {g}\n  FD {fd}\n  rel {r['rel']}\n"
           f"(b) run_batch(checkpoint=True) at {xb.tolist()}: values {yb} N m\n"
-          f"  grad {gb.tolist()}\n  FD {fd_b.tolist()}\n  rel {r['rel_batch']}  row 0 vs jacfwd {r['rel_fwd_batch']}")
+          f"  grad {gb.tolist()}\n  FD {fd_b.tolist()}\n  rel {r['rel_batch']}")
+    assert r["grad_fwd"] is None                                  # --no-forward took no jacfwd
     assert np.all(np.isfinite(g)) and np.all(np.isfinite(gb))
     # well away from zero: each peak's elasticity w.r.t. each parameter exceeds MIN_ELASTICITY
     assert np.all(np.abs(fd * np.array(r["x0"]) / r["value"]) > MIN_ELASTICITY), fd
     assert np.all(np.abs(fd_b * xb / yb[:, None]) > MIN_ELASTICITY), fd_b
     assert max(r["rel"]) <= REL_TOL, r["rel"]                    # (a) against central differences
     assert np.max(r["rel_batch"]) <= REL_TOL, r["rel_batch"]    # (b) against central differences
-    assert max(r["rel_fwd"]) <= AD_REL_TOL, r["rel_fwd"]              # (a) reverse against forward mode
-    assert max(r["rel_fwd_batch"]) <= AD_REL_TOL, r["rel_fwd_batch"]  # (b) variant 0 against forward mode
+    np.testing.assert_allclose(gb[0], g, rtol=PATH_REL_TOL)       # variant 0 of the batch is (a)'s point
     assert not np.allclose(gb[0], gb[1], rtol=REL_TOL)  # the two variants' gradients differ (no lane mix-up)

@@ -150,6 +150,7 @@ def quick_study(tmp_path_factory):
     return out, study.run(out, quick=True)
 
 
+@pytest.mark.slow
 def test_quick_study_writes_table_and_plots(quick_study):
     out, df = quick_study
     s = pd.read_csv(out / "summary.csv")
@@ -162,6 +163,7 @@ def test_quick_study_writes_table_and_plots(quick_study):
     assert len(list(out.glob("histories_*.png"))) == 4
 
 
+@pytest.mark.slow
 def test_bending_plate_slides_and_shearing_ground_does_not(quick_study):
     """Boundary conditions in the rollout: the plate under the foot moves only in the bending rig."""
     from mjxleg.sweeps import results

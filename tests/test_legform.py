@@ -114,6 +114,7 @@ def bumper_only():
     return pb, df, hist
 
 
+@pytest.mark.slow
 def test_batched_impact_is_physical(bumper_only):
     """A batch of two bumper-only impacts runs and is finite, and the knee bends the way rigid-body
     mechanics of the legform says (mass properties of docs/references.md): for a lateral force F at h below
@@ -135,6 +136,7 @@ def test_batched_impact_is_physical(bumper_only):
     assert df["peak_shear_mm"][0] > 2.0 * df["peak_shear_mm"][1]
 
 
+@pytest.mark.slow
 def test_mjx_matches_mujoco_c(bumper_only):
     """MJX (impl='jax', float32) against MuJoCo C (float64) on the same model with the same custom forces
     (``legform.simulate_c``): the qpos histories of both 15 ms impacts agree to ``MJX_C_ATOL`` = 1e-5 m /
@@ -148,6 +150,7 @@ def test_mjx_matches_mujoco_c(bumper_only):
         assert err < MJX_C_ATOL
 
 
+@pytest.mark.slow
 def test_same_shapes_do_not_retrace(bumper_only):
     """The legform runs on the shared rollout (``rollout.loop``), its traces counted in
     ``rollout.TRACE_COUNT["legform"]`` (0 where the program came from the trace cache on disk): a second call
@@ -184,6 +187,7 @@ def test_bad_input_raises_param_error(kw, field):
         assert "allowed range" in str(e.value)
 
 
+@pytest.mark.slow
 def test_legform_is_stopped_by_the_bumper_not_passed_through():
     """Momentum check (reference: the bumper impulse must stop a 13.4 kg legform at 40 km/h): with the Shape-1
     bumper alone, 80 mm below or above the knee, the legform's x velocity over the last 5 ms of 40 ms is above

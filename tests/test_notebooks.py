@@ -21,6 +21,7 @@ def test_notebooks_present():
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+@pytest.mark.slow
 def test_notebook_executes(path, tmp_path, monkeypatch):
     monkeypatch.setenv("MJXLEG_NOTEBOOK_QUICK", "1")
     monkeypatch.setenv("MJXLEG_NOTEBOOK_OUT", str(tmp_path))

@@ -1,6 +1,7 @@
 """The default study end to end through the CLI, in its reduced form (0 and 7 kg, 10 ms)."""
 
 import pandas as pd
+import pytest
 
 from mjxleg import cli
 
@@ -9,6 +10,7 @@ REQUIRED = ["butt_mass_kg", "femur_up_moment_Nm", "femur_mid_moment_Nm", "femur_
             "mcl_elongation_mm", "acl_elongation_mm", "pcl_elongation_mm", "status"]
 
 
+@pytest.mark.slow
 def test_quickstart_cli_quick(tmp_path, capsys):
     assert cli.main(["run", "quickstart", "--out", str(tmp_path), "--quick"]) == 0
     out = capsys.readouterr().out

@@ -36,6 +36,7 @@ def _mask(img, rgb, tol=40):
     return np.all(np.abs(img.astype(int) - np.asarray(rgb)[None, None, :]) <= tol, axis=-1)
 
 
+@pytest.mark.slow
 def test_trajectory_records_poses(traj):
     sc = traj.scenario
     assert "qpos" in sc.record and "vehicle_x" in sc.record and "part_force" in sc.record  # config's channels kept
@@ -45,6 +46,7 @@ def test_trajectory_records_poses(traj):
     assert traj.row["status"] == "ok"
 
 
+@pytest.mark.slow
 def test_frames_not_blank(imgs):
     frames, actual = imgs
     assert len(frames) == 2
@@ -81,6 +83,7 @@ def test_frontend_follows_params():
     assert lm.mj.geom_pos[gid("bumper"), 2] != pytest.approx(0.40)  # the shared, cached model is untouched
 
 
+@pytest.mark.slow
 def test_strip_and_gif(traj, tmp_path):
     png = render.strip(traj, tmp_path / "s.png", (0.0, 2.0, 4.0), width=W, height=H)
     im = np.asarray(Image.open(png).convert("RGB"))
@@ -90,6 +93,7 @@ def test_strip_and_gif(traj, tmp_path):
         assert g.n_frames == len(traj.time_s)
 
 
+@pytest.mark.slow
 def test_cli_render(tmp_path, capsys):
     rc = cli.main(["render", SMOKE, "--variant", "0", "--out", str(tmp_path), "--times", "0,5", "--no-gif"])
     assert rc == 0
@@ -110,6 +114,7 @@ def test_cli_render_errors(tmp_path, capsys, args, needle):
     assert needle in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_bad_frame_arguments(traj):
     with pytest.raises(ParamError, match=r"times_ms must be .* within \[0, 5\] ms"):
         render.frames(traj, (-1.0,))
@@ -119,6 +124,7 @@ def test_bad_frame_arguments(traj):
         render.trajectory(traj.scenario, frame_interval=1.0)
 
 
+@pytest.mark.slow
 def test_bad_gl_backend(monkeypatch, traj):
     monkeypatch.setenv("MUJOCO_GL", "dx12")
     with pytest.raises(ParamError, match="MUJOCO_GL must be one of egl, osmesa"):

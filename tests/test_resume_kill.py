@@ -54,6 +54,7 @@ def sweep_cmd(out: Path, slow: bool = False) -> list[str]:
     return [*head, "sweep", str(CONFIG), "--out", str(out)]
 
 
+@pytest.mark.slow
 def test_sigkill_mid_chunk_then_resume_equals_uninterrupted(tmp_path, programs):
     killed = tmp_path / "killed"
     chunks = killed / "chunks"

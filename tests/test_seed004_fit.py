@@ -44,18 +44,21 @@ def test_reference_rows_are_the_full_rows_only():
         np.testing.assert_array_equal(row.to_numpy(), want[list(seed004_fit.FIT_METRICS)].to_numpy(dtype=float))
 
 
+@pytest.mark.slow
 def test_fit_ignores_the_isolated_columns(quick_fits):
     a, b = quick_fits["orig"], quick_fits["iso"]
     assert a.values == b.values
     np.testing.assert_array_equal(a.final_values, b.final_values)
 
 
+@pytest.mark.slow
 def test_fit_follows_the_full_body_columns(quick_fits):
     """Negative control: the same change to a fitted full-body value moves the result."""
     a, c = quick_fits["orig"], quick_fits["full"]
     assert any(abs(a.values[k] - c.values[k]) > 1e-4 * abs(a.values[k]) for k in a.values)
 
 
+@pytest.mark.slow
 def test_fit_records_its_cost(quick_fits):
     r = quick_fits["orig"]
     assert r.batch_size == len(seed004_fit.FIT_SHAPES) * (len(seed004_fit.FREE) + 1)
@@ -64,6 +67,7 @@ def test_fit_records_its_cost(quick_fits):
     assert np.isfinite(r.loss) and r.loss >= 0
 
 
+@pytest.mark.slow
 def test_known_optimum_is_recovered():
     """Synthetic reference from bumper_stiffness_scale = 0.4 on a short isolated impact; start at 1.0.
 

@@ -1,6 +1,7 @@
 """Both set-ups run: the isolated limb (seed 004) and the standing limb struck by a moving vehicle."""
 
 import numpy as np
+import pytest
 
 import mjxleg
 from mjxleg.physics import knee
@@ -8,6 +9,7 @@ from mjxleg.physics import knee
 STANDING = mjxleg.Scenario(setup="standing", duration=0.020, record=("xpos", "vehicle_x", "qpos"), record_every=10)
 
 
+@pytest.mark.slow
 def test_standing_limb_is_struck_and_stays_on_the_ground():
     sc = STANDING
     r = mjxleg.simulate(sc, butt_mass=0.0)          # 0 kg buttock works at run time

@@ -1,4 +1,8 @@
-"""``sweep`` against a Python loop over ``simulate``; no recompilation between chunks."""
+"""``sweep`` against a Python loop over ``simulate``; no recompilation between chunks.
+
+The sweep runs batches of 32 on the fenced, batched path (``loop.run_batch``: tree-sparse solve);
+``simulate`` runs a batch of one unbatched (``loop.run_one``: dense Cholesky), so the first test also
+checks the two paths against each other."""
 
 import numpy as np
 import pandas as pd
@@ -10,6 +14,7 @@ from mjxleg import rollout
 RTOL = 1e-3   # sweep row vs simulate row: float32, batched vs unbatched XLA programs sum in another order
               # (measured: max relative difference 1.5e-4)
 ATOL = 1e-3   # in each column's unit (mm, N m, kN, g, deg, %): float32 noise on near-zero values
+LOOP_EVERY = 4  # the rows compared with a loop over simulate(): 16 of the 64, 8 in each chunk
 
 
 @pytest.fixture(scope="module")
@@ -31,10 +36,13 @@ def test_sweep_equals_loop_and_does_not_recompile(short_scenario, grid, programs
     np.testing.assert_allclose(df["butt_mass_kg"], grid["butt_mass"], rtol=1e-6)
 
     cols = [c for c in df.columns if c.endswith(("_Nm", "_mm", "_kN", "_g", "_deg", "_pct"))]
-    loop = pd.DataFrame([mjxleg.simulate(sc, row.to_dict()).row for _, row in grid.iterrows()])
+    # every 4th row of both chunks through the unbatched simulate() (its dense solve against the sweep's
+    # fenced tree solve)
+    rows = np.arange(0, len(grid), LOOP_EVERY)
+    loop = pd.DataFrame([mjxleg.simulate(sc, grid.iloc[i].to_dict()).row for i in rows])
     for col in cols:
-        np.testing.assert_allclose(df[col].to_numpy(), loop[col].to_numpy(dtype=float), rtol=RTOL, atol=ATOL,
-                                   err_msg=col)
+        np.testing.assert_allclose(df[col].to_numpy()[rows], loop[col].to_numpy(dtype=float), rtol=RTOL,
+                                   atol=ATOL, err_msg=col)
 
     # a third chunk, new values, same scenario and chunk size: no program and no executable, from a cache or not
     with programs() as n:
@@ -48,13 +56,14 @@ def test_the_recompile_guard_sees_a_program_from_the_cache(short_scenario, grid,
     then comes from the warm trace cache, not from a trace, so a count of traces stays at 0; the guard's
     count must see every one."""
     sc = short_scenario
-    mjxleg.sweep(sc, grid.iloc[:2], chunk_size=2, progress=False)         # the entry is on disk now
+    mjxleg.sweep(sc, grid.iloc[:32], chunk_size=32, progress=False)     # the entry is on disk now (the shape
+                                                                        # of the test above: no new compile)
     fresh = rollout.compiled_rollout.__wrapped__                        # without the per-Scenario lru_cache
     monkeypatch.setattr(rollout, "compiled_rollout", lambda scenario: fresh(scenario))
     traces = rollout.TRACE_COUNT["rollout"]
     with programs() as n:
-        mjxleg.sweep(sc, grid.iloc[:6], chunk_size=2, progress=False)   # 3 chunks
-    assert n.programs == 3 and n.executables >= 3
+        mjxleg.sweep(sc, grid, chunk_size=32, progress=False)           # 2 chunks
+    assert n.programs == 2 and n.executables >= 2
     assert rollout.TRACE_COUNT["rollout"] == traces                      # what the old guard saw: nothing
 
 

@@ -74,6 +74,7 @@ def render_variant(target: str, variant: int, out_dir, *, times_ms: Sequence[flo
     times = [t for t in times_ms if t <= 1e3 * sc.duration + 1e-9]
     if not times:
         raise ParamError(f"times_ms: none of {list(times_ms)} ms lies within the duration {1e3 * sc.duration:g} ms")
+    render.check_frame_size(sc.model().mj, width, height)   # before the simulation, not after it
     traj = render.trajectory(sc, base.replace(**row))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -144,13 +144,18 @@ def setup_gl(install: bool = True, log=print) -> bool:
     return ok
 
 
+def check_frame_size(mj, width: int, height: int) -> None:
+    """ParamError unless ``width`` and ``height`` are integers in [16, the model's offscreen buffer] px."""
+    for name, v, hi in (("width", width, mj.vis.global_.offwidth), ("height", height, mj.vis.global_.offheight)):
+        if not (isinstance(v, (int, np.integer)) and 16 <= v <= hi):
+            raise ParamError(f"{name} must be an integer in [16, {hi}] px, got {v!r}")
+
+
 def _renderer(mj, width: int, height: int):
     import mujoco
 
     _check_gl()
-    for name, v, hi in (("width", width, mj.vis.global_.offwidth), ("height", height, mj.vis.global_.offheight)):
-        if not (isinstance(v, (int, np.integer)) and 16 <= v <= hi):
-            raise ParamError(f"{name} must be an integer in [16, {hi}] px, got {v!r}")
+    check_frame_size(mj, width, height)
     try:
         return mujoco.Renderer(mj, height=int(height), width=int(width))
     except Exception as e:  # no OpenGL context: say how to get one
