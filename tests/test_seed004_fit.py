@@ -112,17 +112,17 @@ def test_params_not_batched_over_the_cases_is_refused():
 
 
 @pytest.mark.slow
-def test_checked_in_set_equals_a_fresh_fit(tmp_path):
-    """Acceptance of the calibrated model: ``mjxleg run seed004_fit`` reproduces the checked-in
-    ``seed004_fullbody`` set, every value to 1 % relative (slow tier: the full fit, ~1-3 min)."""
-    seed004_fit.run(tmp_path)
-    fresh = paramsets.from_json((tmp_path / "seed004_fullbody.json").read_text())
+def test_checked_in_set_equals_a_fresh_fit():
+    """Acceptance of the calibrated model: the fit ``mjxleg run seed004_fit`` makes (``seed004_fit.fit`` on
+    seed 004's tables, then ``param_set_of``, as ``seed004_fit.run`` does) reproduces the checked-in
+    ``seed004_fullbody`` set, every value to 1 % relative.  Slow tier: the full fit, ~1-3 min; the
+    study's tables, predictions and plot after the fit are left to the study run."""
+    fresh = seed004_fit.param_set_of(seed004_fit.fit(published.seed004_tables(), verbose=False), quick=False)
+    fresh = paramsets.from_json(fresh.to_json())   # through the file format, as the study writes it
     shipped = paramsets.load(paramsets.DEFAULT)
     assert [e.name for e in fresh.entries] == [e.name for e in shipped.entries]
     for a, b in zip(fresh.entries, shipped.entries):
         np.testing.assert_allclose(a.value, b.value, rtol=0.01, err_msg=a.name)
-    for name in ("fit.csv", "parameters.csv", "loss_history.csv", "predictions.csv", "fit_vs_seed.png"):
-        assert (tmp_path / name).stat().st_size > 0, name
 
 
 def test_predictions_on_a_hand_made_case():
