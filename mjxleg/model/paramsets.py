@@ -6,7 +6,7 @@ A parameter set overrides some ``Params`` fields of ``params.default_params``.  
   marked ``ASSUMPTION`` there (the model as it was before any fit).
 * ``"seed004_fullbody"`` (the default): the front-end force scales and the bone flexural-rigidity
   scale fitted by ``mjxleg.calibrate`` to the full-body columns of seed 004 Tables A1/A2 (study
-  ``seed004_fit``).  The file ``mjxleg/data/paramsets/seed004_fullbody.json`` records, for each
+  ``seed004_fit``).  The file ``mjxleg/model/data/paramsets/seed004_fullbody.json`` records, for each
   value, its start, bounds, unit and source, and for the whole fit the reference and its columns,
   the loss, steps, starts, the cost and the git revision of the fit.
 

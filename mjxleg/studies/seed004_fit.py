@@ -32,7 +32,7 @@ Shapes 0-3 against seed 004 Fig. 14.
 
 Outputs: ``fit.csv``, ``parameters.csv``, ``loss_history.csv``, ``predictions.csv``,
 ``isolated.csv``, ``full_body.csv``, ``seed004_fullbody.json`` (the parameter set, with its
-provenance; copy it to ``mjxleg/data/paramsets/`` to install it) and ``fit_vs_seed.png``.
+provenance; copy it to ``mjxleg/model/data/paramsets/`` to install it) and ``fit_vs_seed.png``.
 """
 
 from __future__ import annotations
