@@ -49,6 +49,34 @@ SHORT = mjxleg.Scenario(anthropometry="us50m", setup="isolated", frontend="shape
                         record=("qpos", "part_force", "lig_force"), record_every=1)
 
 
+def random_state(mj, rng, joint_sd: float):
+    """A perturbed state of the MjModel ``mj`` drawn from the numpy Generator ``rng``: every joint moved
+    (free joints by 0.05 m and a quaternion off identity, ball joints off identity, hinges and slides by
+    ``joint_sd`` rad or m), random velocities (1 rad/s or m/s), applied generalised forces (20 N m or N)
+    and body wrenches (50 N, N m; none on the world).  Returns float64 (qpos, qvel, qfrc, xfrc); ``rng``
+    is left after these draws, for a caller's further ones."""
+    import mujoco
+    import numpy as np
+
+    qpos = np.array(mj.qpos0, float)
+    for j in range(mj.njnt):
+        a, t = mj.jnt_qposadr[j], mj.jnt_type[j]
+        if t == mujoco.mjtJoint.mjJNT_FREE:
+            qpos[a:a + 3] += rng.normal(0.0, 0.05, 3)                  # m
+            q = np.array([1.0, *rng.normal(0.0, 0.1, 3)])
+            qpos[a + 3:a + 7] = q / np.linalg.norm(q)
+        elif t == mujoco.mjtJoint.mjJNT_BALL:
+            q = np.array([1.0, *rng.normal(0.0, 0.1, 3)])
+            qpos[a:a + 4] = q / np.linalg.norm(q)
+        else:
+            qpos[a] += rng.normal(0.0, joint_sd)                      # rad or m
+    qvel = rng.normal(0.0, 1.0, mj.nv)                                 # rad/s or m/s
+    qfrc = rng.normal(0.0, 20.0, mj.nv)                                # N m or N
+    xfrc = rng.normal(0.0, 50.0, (mj.nbody, 6))                        # N, N m
+    xfrc[0] = 0.0
+    return qpos, qvel, qfrc, xfrc
+
+
 class ProgramCount:
     """What a block of code made this process obtain: ``programs``, rollout programs traced or loaded from
     mjxleg's trace cache (``tracecache.STATS``), and ``executables``, XLA executables compiled or loaded

@@ -17,6 +17,7 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 import pytest
+from conftest import random_state
 from mujoco import mjx
 
 from mjxleg.errors import ParamError
@@ -30,24 +31,7 @@ REL_ACC = 1e-3
 
 def _state(lm, seed):
     """A perturbed state: every joint moved and moving, quaternions off identity."""
-    rng = np.random.default_rng(seed)
-    qpos = np.array(lm.mj.qpos0, float)
-    for j in range(lm.mj.njnt):
-        a, t = lm.mj.jnt_qposadr[j], lm.mj.jnt_type[j]
-        if t == mujoco.mjtJoint.mjJNT_FREE:
-            qpos[a:a + 3] += rng.normal(0, 0.05, 3)
-            q = np.array([1.0, *rng.normal(0, 0.1, 3)])
-            qpos[a + 3:a + 7] = q / np.linalg.norm(q)
-        elif t == mujoco.mjtJoint.mjJNT_BALL:
-            q = np.array([1.0, *rng.normal(0, 0.1, 3)])
-            qpos[a:a + 4] = q / np.linalg.norm(q)
-        else:
-            qpos[a] += rng.normal(0, 0.02)
-    qvel = rng.normal(0, 1.0, lm.mj.nv)
-    qfrc = rng.normal(0, 20.0, lm.mj.nv)
-    xfrc = rng.normal(0, 50.0, (lm.mj.nbody, 6))
-    xfrc[0] = 0.0
-    return qpos, qvel, qfrc, xfrc
+    return random_state(lm.mj, np.random.default_rng(seed), joint_sd=0.02)
 
 
 def _both(sc, seed=0, butt_mass=2.5):

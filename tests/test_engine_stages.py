@@ -46,6 +46,7 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 import pytest
+from conftest import random_state
 
 import mjxleg
 from mjxleg.physics import dynamics
@@ -81,22 +82,7 @@ def _model(setup: str) -> mujoco.MjModel:
 def _state(mj: mujoco.MjModel, seed: int):
     """Small random joint angles and displacements, random velocities and applied forces (float32)."""
     rng = np.random.default_rng(seed)
-    qpos = np.array(mj.qpos0, float)
-    for j in range(mj.njnt):
-        a, t = mj.jnt_qposadr[j], mj.jnt_type[j]
-        if t == mujoco.mjtJoint.mjJNT_FREE:
-            qpos[a:a + 3] += rng.normal(0.0, 0.05, 3)                  # m
-            q = np.array([1.0, *rng.normal(0.0, 0.1, 3)])
-            qpos[a + 3:a + 7] = q / np.linalg.norm(q)
-        elif t == mujoco.mjtJoint.mjJNT_BALL:
-            q = np.array([1.0, *rng.normal(0.0, 0.1, 3)])
-            qpos[a:a + 4] = q / np.linalg.norm(q)
-        else:
-            qpos[a] += rng.normal(0.0, 0.05)                          # rad or m
-    qvel = rng.normal(0.0, 1.0, mj.nv)                                 # rad/s or m/s
-    qfrc = rng.normal(0.0, 20.0, mj.nv)                                # N m or N
-    xfrc = rng.normal(0.0, 50.0, (mj.nbody, 6))                        # N, N m
-    xfrc[0] = 0.0
+    qpos, qvel, qfrc, xfrc = random_state(mj, rng, joint_sd=0.05)
     b = rng.normal(0.0, 1.0, (3, mj.nv))                               # solve right-hand sides (scaled below)
     return tuple(np.asarray(x, np.float32) for x in (qpos, qvel, qfrc, xfrc, b))
 
