@@ -39,9 +39,9 @@ def pytest_xdist_auto_num_workers(config):
 
 
 def pytest_sessionfinish(session, exitstatus):
-    """Remove the temporary cache folder this run made (not one given in ``$MJXLEG_TEST_CACHE_DIR``; not
-    from a pytest-xdist worker, whose controller made it)."""
-    if _OWN_CACHE and not os.environ.get("PYTEST_XDIST_WORKER"):
+    """Remove the temporary cache folder this run made, not one given in ``$MJXLEG_TEST_CACHE_DIR`` (a
+    pytest-xdist worker inherits the controller's folder in that variable, so only the controller removes it)."""
+    if _OWN_CACHE:
         shutil.rmtree(CACHE_DIR, ignore_errors=True)
 
 # The short scenario the MJX-vs-C, sweep and recompile tests share: 20 ms, every step recorded.
