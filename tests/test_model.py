@@ -1,6 +1,5 @@
 """The MJCF leg against its sources, and the JAX knee kinematics against MuJoCo's."""
 
-import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
@@ -73,8 +72,9 @@ def test_knee_pose_matches_mujoco_kinematics():
     np.testing.assert_allclose(np.asarray(R), rel_rot, atol=POSE_ATOL)
 
 
-def test_knee_energy_gradient_is_the_custom_force():
-    """-grad(knee_energy) equals the knee generalised force of ligaments + condyles + soft tissue at rest."""
+def test_knee_force_is_the_custom_force():
+    """``knee.knee_force`` (the laws mapped by virtual work) equals the knee generalised force of ligaments +
+    condyles + soft tissue that ``custom_forces`` applies, mapped with MuJoCo C's own body Jacobians, at rest."""
     sc = mjxleg.Scenario()
     lm = sc.model()
     mj = lm.mj
@@ -94,6 +94,6 @@ def test_knee_energy_gradient_is_the_custom_force():
         jacr = np.zeros((3, mj.nv))
         mujoco.mj_jacBodyCom(mj, d, jacp, jacr, b)  # xfrc_applied acts at the CoM
         gen += jacp.T @ np.asarray(xfrc[b, :3]) + jacr.T @ np.asarray(xfrc[b, 3:])
-    grad = jax.grad(lambda x: knee.knee_energy(lm, p, x))(jnp.asarray(q))
+    force = knee.knee_force(lm, p, jnp.asarray(q))
     # bending hinges, gravity etc. are not knee forces; compare the knee DOFs only (N or N m)
-    np.testing.assert_allclose(gen[lm.knee_dof], -np.asarray(grad), rtol=1e-3, atol=0.05)
+    np.testing.assert_allclose(gen[lm.knee_dof], np.asarray(force), rtol=1e-3, atol=0.05)

@@ -32,11 +32,10 @@ def test_standing_limb_is_struck_and_stays_on_the_ground():
 
 def test_settled_knee_is_at_equilibrium():
     """The initial knee pose is the static equilibrium of ligament pre-tension and condyle contact."""
-    import jax
     lm = STANDING.model()
     p = mjxleg.default_params()
     q = knee.settle_knee(lm, p)
-    g = jax.grad(lambda x: knee.knee_energy(lm, p, x))(q)
+    g = -knee.knee_force(lm, p, q)
     # residual force on the solved DOFs below 1 N (translations) / 0.1 N m (rotations);
     # pre-tension alone is ~100-200 N per ligament
     assert np.all(np.abs(np.asarray(g)[:3]) < 1.0), g
