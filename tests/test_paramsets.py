@@ -102,3 +102,21 @@ def test_bad_scope_in_a_file_is_refused():
     text = CALIBRATED.to_json().replace('"scope": "human"', '"scope": "everywhere"')
     with pytest.raises(ParamError, match="scope 'everywhere'"):
         paramsets.from_json(text)
+
+
+def test_git_revision_is_this_checkouts():
+    """The revision a fit or sweep records (``store.git_revision``) is ``git rev-parse HEAD`` of the checkout
+    mjxleg runs from.  Reference: git itself.  (It read the wrong folder after the package moved into
+    subpackages, and recorded None.)"""
+    import pathlib
+    import subprocess
+
+    from mjxleg.sweeps import store
+
+    top = pathlib.Path(store.__file__).resolve().parents[2]
+    head = subprocess.run(["git", "-C", str(top), "rev-parse", "HEAD"], capture_output=True, text=True)
+    if head.returncode != 0 or not (top / ".git").exists():
+        pytest.skip("mjxleg does not run from a git checkout here")
+    rev, dirty = store.git_revision()
+    assert rev == head.stdout.strip()
+    assert isinstance(dirty, bool)

@@ -48,7 +48,7 @@ def package_versions() -> dict:
 
 def git_revision() -> tuple[str | None, bool | None]:
     """(``git rev-parse HEAD``, whether tracked files differ from it) of the mjxleg checkout, or (None, None)."""
-    pkg = Path(__file__).resolve().parent
+    pkg = Path(__file__).resolve().parents[1]   # the mjxleg package (this module is mjxleg/sweeps/store.py)
     try:
         top = subprocess.run(["git", "-C", str(pkg), "rev-parse", "--show-toplevel"], capture_output=True,
                              text=True, timeout=10)
