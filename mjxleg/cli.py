@@ -52,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
     rd.add_argument("--quick", action="store_true", help="the study's reduced variant plan and duration")
     bn = sub.add_parser("bench", help="throughput against native MuJoCo C, start-up, memory, gradients, accuracy",
                         description="Benchmark the default study's impact on this machine and write DIR/bench.json "
-                                    "(see mjxleg/bench.py for every key). The full run takes about half an hour "
+                                    "(see mjxleg/bench/__init__.py for every key). The full run takes about half an hour "
                                     "on 2 cores, most of it the 1e5-variant growth run (--growth-max skips it).")
     bn.add_argument("--out", required=True, help="output directory")
     bn.add_argument("--growth-max", type=int, default=100_000, metavar="N",

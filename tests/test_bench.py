@@ -13,6 +13,7 @@ import pytest
 
 from mjxleg import bench
 from mjxleg import constants as C
+from mjxleg.model import params as P
 from mjxleg.physics import knee
 
 
@@ -39,7 +40,9 @@ def test_native_model_is_our_model_with_springs_and_contacts(native):
     np.testing.assert_allclose(m.tendon_lengthspring[:, 0], 0.0)
     np.testing.assert_allclose(m.tendon_stiffness, np.asarray(lm.ligaments.stiffness) / rest, rtol=1e-12)
     limb = lm.limbs[0]
-    np.testing.assert_allclose(m.jnt_stiffness[m.dof_jntid[limb.bend_dof]], limb.bend_stiffness)
+    bone = float(P.default_params(sc.frontend, sc.param_set).bone_stiffness_scale)
+    np.testing.assert_allclose(m.jnt_stiffness[m.dof_jntid[limb.bend_dof]], np.asarray(limb.bend_stiffness) * bone)
+    np.testing.assert_allclose(m.dof_damping[limb.bend_dof], np.asarray(limb.bend_damping) * np.sqrt(bone))
     np.testing.assert_allclose(m.jnt_stiffness[m.dof_jntid[limb.knee_dof]], knee.KNEE_SOFT_TISSUE_K)
     np.testing.assert_allclose(m.dof_damping[limb.ankle_dof], float(C.ANKLE_DAMPING))
 
@@ -55,8 +58,55 @@ def test_native_impact_decelerates_the_limb(native):
 def test_max_relerr_names_the_worst_metric():
     a = {"x": [1.0, 2.0], "y": [10.0, 10.0]}
     b = {"x": [1.0, 2.1], "y": [10.0, 9.0]}
-    err, where = bench._max_relerr(a, b)
+    err, where = bench.max_relerr(a, b)
     assert where == "y" and err == pytest.approx(1.0 / 9.0)
+    # a floor keeps a near-zero reference from dividing by ~0; a non-finite value is an infinite error
+    assert bench.max_relerr({"z": [0.02]}, {"z": [0.01]}, {"z": 1.0}) == (pytest.approx(0.01), "z")
+    assert bench.max_relerr({"x": [1.0], "z": [np.nan]}, {"x": [1.0], "z": [1.0]}) == (np.inf, "z")
+
+
+def test_pick_timestep_takes_the_largest_within_tolerance():
+    from mjxleg.bench.common import pick_timestep
+
+    assert pick_timestep({5e-4: 0.2, 2e-4: 0.009, 1e-4: 0.001}, 0.01) == (2e-4, True)
+    assert pick_timestep({1e-4: 0.02, 5e-5: 0.011}, 0.01) == (5e-5, False)   # none: the smallest, flagged
+
+
+def test_native_metrics_are_the_hinge_moments_and_ligament_elongations(native):
+    """``native_metrics`` (``mujoco.rollout`` and sensors) against a plain ``mj_step`` loop on the same
+    model, reading ``qpos`` and ``ten_length``: the peak of stiffness x angle of each bending hinge and the
+    peak of tendon length past rest, to 1e-9 relative (the same C steps; each reads the state at the start
+    of a step, as a sensor does: ``qpos`` before ``mj_step``, ``ten_length`` from the step's forward pass)."""
+    import mujoco
+
+    from mjxleg.bench.native import NATIVE_LIGAMENTS
+
+    sc, _, _ = native
+    sc = dataclasses.replace(sc, duration=0.01)
+    built = bench.native_models(sc, sensors=True)
+    got = bench.native_metrics(sc, sc.timestep, built)
+    assert len(got) == 10 and all(len(v) == len(bench.MASSES) for v in got.values())
+    lm = sc.model()
+    limb = lm.limbs[0]
+    m = built[0][3]                                   # buttock mass MASSES[3]
+    d = mujoco.MjData(m)
+    mujoco.mj_setState(m, d, built[1], mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    qadr = [m.jnt_qposadr[m.dof_jntid[dof]] for dof in limb.bend_dof]
+    k = m.jnt_stiffness[m.dof_jntid[limb.bend_dof]]
+    tid = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, t) for t in NATIVE_LIGAMENTS.values()]
+    rest = np.asarray(lm.ligaments.rest_length)[tid]
+    moment, elong = np.zeros(len(qadr)), np.zeros(len(tid))
+    for _ in range(sc.nstep):
+        q = d.qpos[qadr].copy()
+        mujoco.mj_step(m, d)
+        moment = np.maximum(moment, np.abs(k * q))
+        elong = np.maximum(elong, 1e3 * (d.ten_length[tid] - rest))
+    names = [lm.mj.joint(int(lm.mj.dof_jntid[dof])).name for dof in limb.bend_dof]
+    assert [f"{n}_moment_Nm" for n in names] == list(got)[:7]
+    assert names[0] == "femur_up" and names[-1] == "tibia_low"
+    np.testing.assert_allclose([got[f"{n}_moment_Nm"][3] for n in names], moment, rtol=1e-9)
+    np.testing.assert_allclose([got[c][3] for c in NATIVE_LIGAMENTS], elong, rtol=1e-9, atol=1e-9)
+    assert max(moment) > 10.0       # the impact loads the bones within 10 ms
 
 
 @pytest.mark.slow
@@ -68,6 +118,23 @@ def test_worker_layout_runs_every_variant():
     first, second = r["programs"]
     assert first["traced"] + first["loaded"] == 1
     assert second == {"traced": 0, "loaded": 1}
+
+
+@pytest.mark.slow
+def test_metrics_probe_is_the_study_in_a_fresh_process():
+    """``bench.study_metrics`` (the accuracy keys' runs, in a subprocess) against the same sweep in this
+    process: equal to 1e-6 relative.  The 2 ms impact in chunks of 2 is the program the worker test above
+    compiled, so both load it from the test cache."""
+    from mjxleg.model import published
+    from mjxleg.studies import quickstart
+    from mjxleg.sweeps import runner
+
+    got = bench.study_metrics(False, None, duration=0.002, chunk_size=2)
+    sc = dataclasses.replace(quickstart.scenario(), duration=0.002)
+    df = runner.sweep(sc, {"butt_mass": quickstart.masses()}, chunk_size=2, progress=False)
+    assert list(got) == list(published.SEED004_METRICS)
+    for col in published.SEED004_METRICS:
+        np.testing.assert_allclose(got[col], df[col].to_numpy(), rtol=1e-6, err_msg=col)
 
 
 @pytest.mark.skipif(not __import__("os").path.exists("/proc/self/status"), reason="needs Linux /proc")

@@ -1,0 +1,74 @@
+"""What every part of the benchmark shares: the measured impact, its variants and the bench's settings."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+SIZES = (1, 64, 256, 1024, 8192)
+GROWTH = (1_000, 100_000)
+CHUNK = 512                  # variants per compiled call in the worker layout: measured here (1 core),
+#                              128: 126, 512: 136-147, 2048: 102 sims/s (larger spills the 2 MB L2)
+RSS_VARIANTS = 8192
+REPEATS = 3                  # timed runs per measurement (median taken): runs here differ by up to ~15 %
+PAIRS = 5                    # interleaved (ours, native) runs at the reference size for ``ratio`` (median)
+GRAD_BATCH = 64
+MASSES = np.arange(0.0, 8.0)  # the default study's buttock masses (kg), cycled over the variants
+# "equal accuracy" (the speed goal's definition): every peak metric of the default study within
+# ACCURACY_TOL relative of a run of the same model at FINE_TIMESTEP; each side is timed at the largest of
+# its candidate timesteps that meets it (ours: 1e-4 s is the project's largest, constants.DEFAULT_TIMESTEP)
+FINE_TIMESTEP = 25e-6        # s
+ACCURACY_TOL = 0.01
+OUR_TIMESTEPS = (1e-4, 5e-5)                  # s, largest first
+# native: 500, 200 and 100 µs as the speed goal names them, and 50 µs, so that a native model which needs a
+# finer step than 100 µs for 1 % gets one (the ratio is also reported with native at 100 µs)
+NATIVE_TIMESTEPS = (5e-4, 2e-4, 1e-4, 5e-5)   # s, largest first
+NATIVE_TIMESTEP_ALSO = 1e-4                   # s: ``ratio_native_at_1e-4``
+
+
+def log(msg: str) -> None:
+    print(f"[bench] {msg}", file=sys.stderr, flush=True)
+
+
+def scenario(**kw):
+    """The default study's Scenario (``studies.quickstart``), with ``kw`` replaced."""
+    import dataclasses
+
+    from mjxleg.studies import quickstart
+
+    return dataclasses.replace(quickstart.scenario(), **kw)
+
+
+def variant_params(sc, n: int, start: int = 0):
+    """Batched Params of ``n`` variants: the default study's base, buttock mass cycling 0-7 kg."""
+    import jax
+    import jax.numpy as jnp
+
+    from mjxleg.model import params as P
+
+    base = P.default_params(sc.frontend, sc.param_set)
+    pb = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(jnp.asarray(x), (n,) + jnp.shape(x)), base)
+    return pb.replace(butt_mass=jnp.asarray(MASSES[(start + np.arange(n)) % len(MASSES)], pb.butt_mass.dtype))
+
+
+def max_relerr(a: dict, b: dict, floor: dict | None = None) -> tuple[float, str]:
+    """The largest ``|a - b| / max(|b|, floor)`` over every metric (a dict of lists) and its metric's name.
+
+    ``floor`` (metric -> the same unit) keeps a metric near zero in the reference from dividing by ~0;
+    default 1e-12 for all.  A non-finite value in ``a`` or ``b`` gives an infinite error."""
+    worst, where = 0.0, ""
+    for k in a:
+        x, y = np.asarray(a[k], float), np.asarray(b[k], float)
+        den = np.maximum(np.abs(y), (floor or {}).get(k, 1e-12))
+        e = np.max(np.where(np.isfinite(x) & np.isfinite(y), np.abs(x - y) / den, np.inf))
+        if e > worst:
+            worst, where = float(e), k
+    return worst, where
+
+
+def pick_timestep(errors: dict, tol: float = ACCURACY_TOL) -> tuple[float, bool]:
+    """The largest timestep whose error is within ``tol`` (``errors``: timestep -> max rel. error), and
+    True; or, when none is, the smallest candidate and False."""
+    ok = [dt for dt, e in errors.items() if e <= tol]
+    return (max(ok), True) if ok else (min(errors), False)
