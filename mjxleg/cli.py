@@ -52,8 +52,8 @@ def main(argv: list[str] | None = None) -> int:
     rd.add_argument("--quick", action="store_true", help="the study's reduced variant plan and duration")
     bn = sub.add_parser("bench", help="throughput against native MuJoCo C, start-up, memory, gradients, accuracy",
                         description="Benchmark the default study's impact on this machine and write DIR/bench.json "
-                                    "(see mjxleg/bench/__init__.py for every key). The full run takes about half an hour "
-                                    "on 2 cores, most of it the 1e5-variant growth run (--growth-max skips it).")
+                                    "(see mjxleg/bench/__init__.py for every key). The full run takes about 40 min on "
+                                    "2 cores; --growth-max 1000 skips the 1e5-variant growth run (~8 min).")
     bn.add_argument("--out", required=True, help="output directory")
     bn.add_argument("--growth-max", type=int, default=100_000, metavar="N",
                     help="largest cost-growth size to run (default 100000; larger sizes are reported as null)")
