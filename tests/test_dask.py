@@ -11,6 +11,7 @@ import pandas as pd
 import pytest
 
 import mjxleg
+from mjxleg.model import params as P
 from mjxleg.sweeps import distributed, results, runner
 from mjxleg.sweeps.config import load_config
 
@@ -33,10 +34,11 @@ def assert_same(a: pd.DataFrame, b: pd.DataFrame) -> None:
 @pytest.mark.slow
 def test_local_cluster_equals_in_process(tmp_path):
     cfg = load_config(CONFIG)
-    # a plan with one variant poisoned by a NaN damping, through the unvalidated internal path
-    poisoned = cfg.plan.assign(lig_damping=250.0)
-    poisoned.loc[NAN_VARIANT, "lig_damping"] = np.nan
-    kw = dict(chunk_size=cfg.chunk_size, base=cfg.base_params(), progress=False, _unvalidated=True)
+    # a plan with one valid variant that goes NaN: bone_stiffness_scale 100 (the top of its allowed range) is
+    # unstable at the default timestep within the 5 ms; the other variants keep the base's value
+    poisoned = cfg.plan.assign(bone_stiffness_scale=float(cfg.base_params().bone_stiffness_scale))
+    poisoned.loc[NAN_VARIANT, "bone_stiffness_scale"] = P.RANGES["bone_stiffness_scale"][1]
+    kw = dict(chunk_size=cfg.chunk_size, base=cfg.base_params(), progress=False)
 
     local = runner.sweep_config(cfg, tmp_path / "local", progress=False)
     local_nan = runner.sweep(cfg.scenario, poisoned, out_dir=tmp_path / "local_nan", **kw)
@@ -64,6 +66,6 @@ def test_local_cluster_equals_in_process(tmp_path):
     for df in (local_nan, remote_nan, mjxleg.load(tmp_path / "dask_nan")):
         assert df["status"].iloc[NAN_VARIANT].startswith("nan"), df["status"].iloc[NAN_VARIANT]
         assert (df["status"].drop(index=NAN_VARIANT) == "ok").all()      # the rest of its chunk went on
-    ok = local_nan.drop(index=NAN_VARIANT).drop(columns="lig_damping_Nspm").reset_index(drop=True)
-    ref = local.drop(index=NAN_VARIANT).drop(columns="lig_damping_Nspm").reset_index(drop=True)
+    ok = local_nan.drop(index=NAN_VARIANT).reset_index(drop=True)
+    ref = local.drop(index=NAN_VARIANT).reset_index(drop=True)
     assert_same(ok.assign(variant=range(len(ok))), ref.assign(variant=range(len(ref))))

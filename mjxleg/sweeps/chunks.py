@@ -70,7 +70,7 @@ def grid_to_params(scenario: Scenario, grid, base: P.Params | None = None) -> tu
 # One chunk: the unit of work, in-process or as a dask task
 # ----------------------------------------------------------------------------------------------
 def run_chunk(scenario: Scenario, columns: Mapping[str, np.ndarray], base: P.Params, chunk_size: int,
-              start: int, *, validate: bool = True) -> tuple[pd.DataFrame, pd.DataFrame | None]:
+              start: int) -> tuple[pd.DataFrame, pd.DataFrame | None]:
     """Simulate variants ``start .. start + m - 1`` of a plan in one compiled call.
 
     The chunk is padded to ``chunk_size`` by repeating its last row, so every chunk of a sweep
@@ -83,7 +83,6 @@ def run_chunk(scenario: Scenario, columns: Mapping[str, np.ndarray], base: P.Par
       base: the Params every row starts from (unbatched).
       chunk_size: the compiled batch size.
       start: the variant number of the first row.
-      validate: check the values (``False`` only for tests that inject NaN).
 
     Returns:
       (summary rows with ``variant`` first, time histories in long format or ``None`` when the
@@ -94,10 +93,7 @@ def run_chunk(scenario: Scenario, columns: Mapping[str, np.ndarray], base: P.Par
         raise ParamError(f"a chunk has {m} rows; allowed 1 to chunk_size = {chunk_size}")
     idx = np.arange(chunk_size).clip(max=m - 1)
     padded = {k: np.asarray(v)[idx] for k, v in columns.items()}
-    if validate:
-        batch, _ = grid_to_params(scenario, padded, base)
-    else:
-        batch = P.broadcast(base, chunk_size).replace(**padded)
+    batch, _ = grid_to_params(scenario, padded, base)
     metrics, recs = rollout.compiled_rollout(scenario)(batch)
     variants = np.arange(start, start + m, dtype=np.int64)
     df = results.rows(batch, metrics).iloc[:m].copy()
@@ -106,8 +102,7 @@ def run_chunk(scenario: Scenario, columns: Mapping[str, np.ndarray], base: P.Par
     return df, hist
 
 
-def _local_chunks(scenario, cols, base, chunk_size, todo, validate) -> Iterator:
+def _local_chunks(scenario, cols, base, chunk_size, todo) -> Iterator:
     for ci, lo, hi in todo:
-        df, hist = run_chunk(scenario, {k: v[lo:hi] for k, v in cols.items()}, base, chunk_size, lo,
-                             validate=validate)
+        df, hist = run_chunk(scenario, {k: v[lo:hi] for k, v in cols.items()}, base, chunk_size, lo)
         yield ci, df, hist

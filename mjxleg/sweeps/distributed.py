@@ -29,7 +29,7 @@ import numpy as np
 from mjxleg.errors import ParamError
 
 
-def chunk_task(scenario, columns: Mapping[str, np.ndarray], base, chunk_size: int, start: int, validate: bool,
+def chunk_task(scenario, columns: Mapping[str, np.ndarray], base, chunk_size: int, start: int,
                cache_dir: str | None = None):
     """The dask task of one chunk: :func:`mjxleg.sweeps.chunks.run_chunk` in the worker process, with the
     client's persistent caches (``cache_dir``) turned on there first."""
@@ -40,10 +40,10 @@ def chunk_task(scenario, columns: Mapping[str, np.ndarray], base, chunk_size: in
 
     if cache_dir and jax.config.jax_compilation_cache_dir != cache_dir:
         tracecache.enable_caches(cache_dir)
-    return chunks.run_chunk(scenario, columns, base, chunk_size, start, validate=validate)
+    return chunks.run_chunk(scenario, columns, base, chunk_size, start)
 
 
-def map_chunks(client, scenario, cols: Mapping[str, np.ndarray], base, chunk_size: int, todo, validate: bool = True,
+def map_chunks(client, scenario, cols: Mapping[str, np.ndarray], base, chunk_size: int, todo,
                window: int | None = None) -> Iterator:
     """Run ``todo`` chunks ``(ci, lo, hi)`` on the cluster; yield ``(ci, rows, histories)`` as they finish.
 
@@ -68,7 +68,7 @@ def map_chunks(client, scenario, cols: Mapping[str, np.ndarray], base, chunk_siz
     def submit(item):
         ci, lo, hi = item
         fut = client.submit(chunk_task, scenario, {k: v[lo:hi] for k, v in cols.items()}, base, chunk_size, lo,
-                            validate, cache_dir, pure=False, key=f"mjxleg-chunk-{ci:05d}-{_token()}")
+                            cache_dir, pure=False, key=f"mjxleg-chunk-{ci:05d}-{_token()}")
         pending[fut] = ci
         return fut
 

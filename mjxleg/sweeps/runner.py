@@ -28,7 +28,7 @@ DEFAULT_CHUNK = config_lib.DEFAULT_CHUNK
 
 def sweep(scenario: Scenario | None, grid, *, chunk_size: int = DEFAULT_CHUNK, base: P.Params | None = None,
           out_dir: str | Path | None = None, progress: bool = True, client=None, collect: bool = True,
-          config: dict | None = None, _unvalidated: bool = False) -> pd.DataFrame | None:
+          config: dict | None = None) -> pd.DataFrame | None:
     """Run one variant per grid row, in fixed-size chunks of one compiled call each.
 
     Args:
@@ -71,8 +71,7 @@ def sweep(scenario: Scenario | None, grid, *, chunk_size: int = DEFAULT_CHUNK, b
     cols = _grid_columns(grid)
     base = base if base is not None else P.default_params(scenario.frontend, scenario.param_set)
     cols = _float_columns(cols)
-    if not _unvalidated:
-        _check_plan(scenario, cols, base)
+    _check_plan(scenario, cols, base)
     base = jax.tree_util.tree_map(np.asarray, base)
     n = len(next(iter(cols.values())))
     nchunk = -(-n // chunk_size)
@@ -101,12 +100,11 @@ def sweep(scenario: Scenario | None, grid, *, chunk_size: int = DEFAULT_CHUNK, b
 
         bar = tqdm(total=n, initial=done, unit="variant", desc="mjxleg sweep", file=sys.stderr,
                    disable=None if progress else True, dynamic_ncols=True, smoothing=0.05)
-        validate = not _unvalidated
         if client is None:
-            results_it = _local_chunks(scenario, cols, base, chunk_size, todo, validate)
+            results_it = _local_chunks(scenario, cols, base, chunk_size, todo)
         else:
             from mjxleg.sweeps import distributed
-            results_it = distributed.map_chunks(client, scenario, cols, base, chunk_size, todo, validate)
+            results_it = distributed.map_chunks(client, scenario, cols, base, chunk_size, todo)
         try:
             for ci, df, hist in results_it:
                 if store is not None:
