@@ -29,8 +29,6 @@ from mjxleg.sweeps import config as config_lib
 RUN_FORMAT = 1
 VERSIONED_PACKAGES = ("mjxleg", "jax", "jaxlib", "mujoco", "mujoco-mjx", "numpy", "pandas", "pyarrow", "scipy",
                       "dask", "distributed", "tqdm")
-# test hook: seconds to wait between writing a chunk's temporary file and renaming it into place,
-# so a test can SIGKILL a sweep with a half-finished chunk on disk
 
 
 def package_versions() -> dict:
