@@ -44,7 +44,6 @@ or a probe process.
 from __future__ import annotations
 
 import json
-import os
 import time
 from pathlib import Path
 
@@ -64,6 +63,7 @@ from mjxleg.bench.common import (
     REPEATS,
     RSS_VARIANTS,
     SIZES,
+    cores,
     log,
     max_relerr,
     scenario,
@@ -108,7 +108,7 @@ def run(out_dir: str | Path, *, sizes=SIZES, growth=GROWTH, growth_max: int = ma
     sc = scenario() if duration is None else scenario(duration=duration)
     res: dict = dict(study="quickstart", duration_s=sc.duration, default_timestep_s=sc.timestep,
                      device_kind=jax.devices()[0].device_kind, platform=jax.devices()[0].platform,
-                     cores=len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count(),
+                     cores=cores(),
                      versions=versions())
     t_all = time.perf_counter()
     # equal accuracy first: it picks the timestep each side is timed at

@@ -27,6 +27,13 @@ NATIVE_TIMESTEPS = (5e-4, 2e-4, 1e-4, 5e-5)   # s, largest first
 NATIVE_TIMESTEP_ALSO = 1e-4                   # s: ``ratio_native_at_1e-4``
 
 
+def cores() -> int:
+    """The cores this process may run on (its affinity where the OS has one)."""
+    import os
+
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+
+
 def log(msg: str) -> None:
     print(f"[bench] {msg}", file=sys.stderr, flush=True)
 

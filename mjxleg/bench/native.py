@@ -10,12 +10,11 @@ tendon lengths past their rest lengths.
 from __future__ import annotations
 
 import copy
-import os
 import time
 
 import numpy as np
 
-from mjxleg.bench.common import ACCURACY_TOL, FINE_TIMESTEP, MASSES, NATIVE_TIMESTEPS, max_relerr, pick_timestep
+from mjxleg.bench.common import ACCURACY_TOL, FINE_TIMESTEP, MASSES, NATIVE_TIMESTEPS, cores, max_relerr, pick_timestep
 
 # native contact stiffness: the secant stiffness of a characteristic at this penetration, divided by
 # an effective mass (MuJoCo's soft contacts take stiffness as acceleration per metre): ASSUMPTION values
@@ -29,10 +28,6 @@ NATIVE_LIGAMENTS = {"mcl_elongation_mm": "AMCL", "acl_elongation_mm": "ACL", "pc
 # ASSUMPTION values, 1 % of the smallest peaks of the default study (~100 N m, ~10 mm)
 NATIVE_FLOOR_MOMENT_NM = 1.0
 NATIVE_FLOOR_ELONGATION_MM = 0.1
-
-
-def _cores() -> int:
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
 
 
 def native_models(sc, sensors: bool = False):
@@ -146,7 +141,7 @@ def native_run(sc, n: int, nthread: int | None = None, repeats: int = 1, built=N
     dt = float(timestep or sc.timestep)
     models = _at_timestep(models, dt)
     nstep = int(round(sc.duration / dt))
-    nthread = nthread or _cores()
+    nthread = nthread or cores()
     model_list = [models[i % len(models)] for i in range(n)]
     init = np.tile(state, (n, 1))
     datas = [mujoco.MjData(models[0]) for _ in range(nthread)]
@@ -179,8 +174,8 @@ def native_metrics(sc, timestep: float, built=None) -> dict:
     models = _at_timestep(models, timestep)
     nstep = int(round(sc.duration / timestep))
     n = len(models)
-    with mjr.Rollout(nthread=_cores()) as r:
-        st, sens = r.rollout(models, [mujoco.MjData(models[0]) for _ in range(_cores())], np.tile(state, (n, 1)),
+    with mjr.Rollout(nthread=cores()) as r:
+        st, sens = r.rollout(models, [mujoco.MjData(models[0]) for _ in range(cores())], np.tile(state, (n, 1)),
                              nstep=nstep)
     lm = sc.model()
     limb = lm.limbs[0]

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mjxleg.bench.common import CHUNK, scenario, variant_params
+from mjxleg.bench.common import CHUNK, cores, scenario, variant_params
 
 
 def forward_in_process(sc, n: int, repeat: int = 1) -> dict:
@@ -93,7 +93,7 @@ def forward_workers(sc_kw: dict, n: int, workers: int | None = None, chunk: int 
     ``repeats`` > 1 every worker runs its variants that many times; a repeat's time is the slowest
     worker's, and ``sims_per_s`` is from the median repeat.
     """
-    workers = workers or (len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count())
+    workers = workers or cores()
     per = int(np.ceil(n / workers))
     chunk = min(chunk, 1 << (per - 1).bit_length())   # power-of-two chunks: the shapes other sizes compiled
     per = int(np.ceil(per / chunk) * chunk)
@@ -104,7 +104,7 @@ def forward_workers(sc_kw: dict, n: int, workers: int | None = None, chunk: int 
     with tempfile.TemporaryDirectory() as tmp:
         go = Path(tmp) / "go"
         procs, readies = [], []
-        cores = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else list(range(workers))
+        core_ids = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else list(range(workers))
 
         def wait_ready():
             while not all(r.exists() for r in readies):
@@ -115,7 +115,7 @@ def forward_workers(sc_kw: dict, n: int, workers: int | None = None, chunk: int 
         for w in range(workers):
             ready = Path(tmp) / f"ready{w}"
             readies.append(ready)
-            spec = dict(n=per, chunk=chunk, start=w * per, core=cores[w % len(cores)], scenario=sc_kw,
+            spec = dict(n=per, chunk=chunk, start=w * per, core=core_ids[w % len(core_ids)], scenario=sc_kw,
                         ready=str(ready), go=str(go), repeats=repeats)
             procs.append(subprocess.Popen([sys.executable, "-m", "mjxleg.bench", "--worker", json.dumps(spec)],
                                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True))
