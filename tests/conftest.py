@@ -2,6 +2,7 @@
 compilation cache makes a later module's first call a cheap load, not a compile.  Keep the number of
 distinct scenarios small."""
 
+import collections
 import contextlib
 import gc
 import importlib
@@ -81,12 +82,14 @@ class ProgramCount:
     """What a block of code made this process obtain: ``programs``, rollout programs traced or loaded from
     mjxleg's trace cache (``tracecache.STATS``), and ``executables``, XLA executables compiled or loaded
     from JAX's persistent cache (the public ``jax.monitoring`` event every cache-using compile request
-    records).  A recompile guard on these sees a program that came from a cache, which a count of Python
-    traces (``rollout.TRACE_COUNT``) does not."""
+    records), and ``traces``, the jaxprs traced, by function name (the public ``jax.monitoring`` duration
+    event of every ``jit`` trace).  A recompile guard on ``programs`` and ``executables`` sees a program
+    that came from a cache, which a count of traces does not."""
 
     def __init__(self):
         self.programs = 0
         self.executables = 0
+        self.traces: collections.Counter = collections.Counter()
 
 
 @contextlib.contextmanager
@@ -102,11 +105,17 @@ def count_programs():
         if name == "/jax/compilation_cache/compile_requests_use_cache":
             count.executables += 1
 
+    def on_duration(name, secs, **kw):
+        if name == "/jax/core/compile/jaxpr_trace_duration":
+            count.traces[kw.get("fun_name", "?")] += 1
+
     jax.monitoring.register_event_listener(on_event)
+    jax.monitoring.register_event_duration_secs_listener(on_duration)
     try:
         yield count
     finally:
         jax.monitoring.unregister_event_listener(on_event)
+        jax.monitoring.unregister_event_duration_listener(on_duration)
         count.programs = tracecache.STATS["traced"] + tracecache.STATS["loaded"] - before
 
 

@@ -23,7 +23,6 @@ import mjxleg
 from mjxleg.calibration import (
     GAUSS_NEWTON_DAMPING,
     GAUSS_NEWTON_OPTIMIZER,
-    TRACE_COUNT,
     CalibrationResult,
     calibrate,
     loss_and_grad,
@@ -50,15 +49,11 @@ FD_REL_TOL = 0.05    # float32 forward-mode gradient against central differences
 # (mjxleg.gradcheck / tests/test_gradient.py check the rollout Jacobian in float64 to 5 %)
 
 
-TRACES_AFTER_FIRST_USE = {}
-
-
 @pytest.fixture(scope="module")
 def reference():
     """The model's own smooth metrics at TRUTH (and the first use of the shared compiled step)."""
     dummy = {k: 1.0 for k in METRICS}
     ev = loss_and_grad(SCENARIO, free=FREE, reference=dummy, at=np.stack([TRUTH, FD_POINT]), **RECIPE)
-    TRACES_AFTER_FIRST_USE["calibrate"] = TRACE_COUNT["calibrate"]
     ref = {k: float(v[0]) for k, v in ev.metrics.items()}
     assert all(np.isfinite(v) and v > 0 for v in ref.values()), ref
     return ref
@@ -94,19 +89,21 @@ def test_recovers_known_buttock_mass_and_ligament_stiffness(fit):
 
 
 @pytest.mark.slow
-def test_second_call_does_not_recompile(fit, reference):
-    """Same structure, other starts, bounds and reference values: the trace counter must not move.
+def test_second_call_does_not_recompile(fit, reference, programs):
+    """Same structure, other starts, bounds and reference values: nothing is traced or compiled again.
 
     The reference fixture (dummy reference values), the fit (the real ones) and this call (other
-    bounds and starts) share one trace.  Also the bounds: the truth (3 kg) lies above the user
+    bounds and starts) share one compiled step: the fit found it compiled (``compile_s`` 0, the step is
+    traced only when it is compiled), and this call neither traces a jaxpr nor compiles or loads an
+    executable (``conftest.ProgramCount``).  Also the bounds: the truth (3 kg) lies above the user
     bound 2.5 kg, so the buttock mass climbs towards the bound and every iterate stays inside it.
     """
-    assert TRACE_COUNT["calibrate"] == TRACES_AFTER_FIRST_USE["calibrate"]
     assert fit.compile_s == 0.0
     bounds = {"butt_mass": (0.5, 2.5), "lig_stiffness_scale": (0.5, 2.0)}
-    r = calibrate(SCENARIO, free=FREE, reference=reference, starts=[[2.0, 1.2], [2.4, 1.4]], steps=5,
-                  bounds=bounds, verbose=False, **RECIPE)
-    assert TRACE_COUNT["calibrate"] == TRACES_AFTER_FIRST_USE["calibrate"]
+    with programs() as n:
+        r = calibrate(SCENARIO, free=FREE, reference=reference, starts=[[2.0, 1.2], [2.4, 1.4]], steps=5,
+                      bounds=bounds, verbose=False, **RECIPE)
+    assert (n.executables, sum(n.traces.values())) == (0, 0), (n.executables, n.traces)
     assert r.compile_s == 0.0
     xs = r.values_history   # (steps + 1, nstart, nfree)
     for j, name in enumerate(FREE):
@@ -169,13 +166,12 @@ REF_OK = {"soft_femur_up_moment": 500.0}
     (dict(reference=[REF_OK, {"femur_mid_moment": 1.0}]), r"reference row 1 has the metrics femur_mid_moment"),
     (dict(reference=[REF_OK, REF_OK]), r"params0 must be batched over the 2 reference rows"),
 ])
-def test_bad_input_raises_param_error(kwargs, match):
+def test_bad_input_raises_param_error(kwargs, match, programs):
     args = dict(free=["butt_mass"], reference=REF_OK, steps=3, verbose=False)
     args.update(kwargs)
-    n = TRACE_COUNT["calibrate"]
-    with pytest.raises(ParamError, match=match):
+    with programs() as n, pytest.raises(ParamError, match=match):
         calibrate(SCENARIO, **args)
-    assert TRACE_COUNT["calibrate"] == n
+    assert "update" not in n.traces, n.traces                    # raised before the step was traced
 
 
 def test_reference_in_edge_units_matches_si():

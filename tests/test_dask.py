@@ -48,11 +48,9 @@ def test_local_cluster_equals_in_process(tmp_path):
         assert len(nthreads) == 2 and set(nthreads.values()) == {1}
         remote = runner.sweep_config(cfg, tmp_path / "dask", client=client, progress=False)
         remote_nan = runner.sweep(cfg.scenario, poisoned, out_dir=tmp_path / "dask_nan", client=client, **kw)
-        traces = distributed.worker_trace_counts(client)
         programs = distributed.worker_program_counts(client)
     # 6 chunks over 2 workers: each worker traced (compiled) the rollout at most once; a worker
     # that found the program in the trace cache (the in-process sweep above wrote it) loaded it
-    assert all(t <= 1 for t in traces.values()), traces
     assert all(p["traced"] + p["loaded"] <= 1 for p in programs.values()), programs
     assert sum(p["traced"] + p["loaded"] for p in programs.values()) >= 1, programs
 

@@ -151,18 +151,15 @@ def test_mjx_matches_mujoco_c(bumper_only):
 
 
 @pytest.mark.slow
-def test_same_shapes_do_not_retrace(bumper_only):
-    """The legform runs on the shared rollout (``rollout.loop``), its traces counted in
-    ``rollout.TRACE_COUNT["legform"]`` (0 where the program came from the trace cache on disk): a second call
-    of the same shapes (other heights) reuses the compiled program, no key of the count moves, and it gives
-    other peaks."""
-    from mjxleg import rollout
-
+def test_same_shapes_do_not_retrace(bumper_only, programs):
+    """The legform runs on the shared rollout (``rollout.loop``): a second call of the same shapes (other
+    heights) reuses the compiled program (no program traced or loaded, no executable compiled or loaded,
+    no jaxpr traced; ``conftest.ProgramCount``), and it gives other peaks."""
     pb, df, _ = bumper_only
-    before = dict(rollout.TRACE_COUNT)
-    df2, _ = L.simulate("shape1", pb.replace(bumper_height=pb.bumper_height - 0.02), duration=0.015,
-                        histories=True)
-    assert dict(rollout.TRACE_COUNT) == before
+    lower = pb.replace(bumper_height=pb.bumper_height - 0.02)
+    with programs() as n:
+        df2, _ = L.simulate("shape1", lower, duration=0.015, histories=True)
+    assert (n.programs, n.executables, sum(n.traces.values())) == (0, 0, 0), (n.programs, n.executables, n.traces)
     assert not np.allclose(df2["peak_shear_mm"], df["peak_shear_mm"])
 
 

@@ -60,11 +60,9 @@ def test_the_recompile_guard_sees_a_program_from_the_cache(short_scenario, grid,
                                                                         # of the test above: no new compile)
     fresh = rollout.compiled_rollout.__wrapped__                        # without the per-Scenario lru_cache
     monkeypatch.setattr(rollout, "compiled_rollout", lambda scenario: fresh(scenario))
-    traces = rollout.TRACE_COUNT["rollout"]
     with programs() as n:
         mjxleg.sweep(sc, grid, chunk_size=32, progress=False)           # 2 chunks
     assert n.programs == 2 and n.executables >= 2
-    assert rollout.TRACE_COUNT["rollout"] == traces                      # what the old guard saw: nothing
 
 
 def test_nan_variant_is_flagged_and_chunk_goes_on(short_scenario):

@@ -11,7 +11,6 @@ from mjxleg.calibration.gradient import (
     GAUSS_NEWTON_DAMPING,
     GAUSS_NEWTON_OPTIMIZER,
     LOSSES,
-    TRACE_COUNT,
     CalibrationResult,
     LossEval,
     calibrate,
@@ -23,5 +22,5 @@ from mjxleg.calibration.gradient import (
 )
 
 __all__ = ["BATCH_MODES", "DEFAULT_OPTIMIZER", "GAUSS_NEWTON_DAMPING", "GAUSS_NEWTON_OPTIMIZER", "LOSSES",
-           "TRACE_COUNT", "CalibrationResult", "LossEval", "calibrate", "clear_cache", "fitted_params",
+           "CalibrationResult", "LossEval", "calibrate", "clear_cache", "fitted_params",
            "loss_and_grad", "mean_relerr", "mse_rel"]

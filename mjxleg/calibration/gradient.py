@@ -14,7 +14,7 @@ One update step is compiled once per structure (scenario, free names, number of 
 metric names, smooth or hard peaks, loss, optimizer, batch mode, Gauss-Newton damping, leaf shapes)
 and cached in this process: a second ``calibrate``
 with the same structure but other starting values, bounds, reference values or base parameters
-does not recompile (``TRACE_COUNT`` counts the traces).
+does not recompile (``CalibrationResult.compile_s`` is then 0).
 """
 
 from __future__ import annotations
@@ -50,8 +50,6 @@ from mjxleg.model import params as P
 from mjxleg.model.scenario import Scenario
 from mjxleg.rollout import tracecache
 from mjxleg.sweeps import results
-
-TRACE_COUNT = {"calibrate": 0}  # incremented each time the update step is traced (recompile guard in tests)
 
 LOSSES = ("mean_relerr", "mse_rel")
 DEFAULT_LEARNING_RATE = 0.1       # adam step in logit units of the bounded parameters
@@ -230,7 +228,6 @@ def _build_update(scenario: Scenario, free: tuple, nstart: int, ref_keys: tuple,
         return z_new, state, val, g, mvec, jm
 
     def update(z, state, base, lo, hi, ref, width, lr_factor):
-        TRACE_COUNT["calibrate"] += 1
         if nstart == 1:
             out = one(z[0], jax.tree_util.tree_map(lambda s: s[0], state), base, lo, hi, ref, width, lr_factor)
             return jax.tree_util.tree_map(lambda a: a[None], out)

@@ -11,7 +11,6 @@ from mjxleg.model.build import LegModel
 from mjxleg.model.params import Params
 from mjxleg.model.scenario import Scenario
 from mjxleg.rollout import loop
-from mjxleg.rollout.loop import TRACE_COUNT
 from mjxleg.rollout.step import rig
 
 
@@ -31,9 +30,9 @@ def compiled_rollout(sc: Scenario):
 
     The result is a :class:`mjxleg.rollout.tracecache.CachedJit` (``loop.compiled``): called, or
     ``.lower(p).compile()``-d, as a ``jax.jit``; a second process loads the traced program instead of tracing
-    it again.  Its traces count in ``TRACE_COUNT["rollout"]``."""
+    it again."""
     lm = sc.model()
     return loop.compiled(rig(lm, sc, mjx.put_model(lm.mj, impl="jax")))
 
 
-__all__ = ["TRACE_COUNT", "compiled_rollout", "run_batch"]
+__all__ = ["compiled_rollout", "run_batch"]

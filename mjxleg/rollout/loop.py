@@ -7,14 +7,14 @@ its rollout with a :class:`Rig` of small functions of one variant; everything el
 * :func:`run_batch`: a batch, ``scan`` over time of the ``vmap``-ed step (the batch on the carry's last
   axis, each step traced inside ``dynamics.fence``);
 * :func:`run`: a batch of one runs unbatched (:func:`run_one`), larger ones :func:`run_batch`;
-* :func:`compiled`: :func:`run` as a ``tracecache.CachedJit``, its traces counted in ``TRACE_COUNT[rig.name]``.
+* :func:`compiled`: :func:`run` as a ``tracecache.CachedJit`` (its traces and loads counted in
+  ``tracecache.STATS``).
 
 This module knows no rig: the rigs pass their functions in (``tests/test_layering.py``).
 """
 
 from __future__ import annotations
 
-import collections
 import dataclasses
 import functools
 from typing import Any, Callable
@@ -25,17 +25,13 @@ import jax.numpy as jnp
 from mjxleg.physics import dynamics
 from mjxleg.rollout import tracecache
 
-# traces of each rig's compiled rollout, keyed by ``Rig.name`` (recompile guard in the tests; 0 before the first)
-TRACE_COUNT: collections.defaultdict = collections.defaultdict(int)
-TRACE_COUNT["rollout"] = 0
-
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Rig:
     """One rig's rollout, as functions of one variant (unbatched).
 
     Attributes:
-      name: the rig's name: its ``TRACE_COUNT`` key and the prefix of its trace-cache entries.
+      name: the rig's name: the prefix of its trace-cache entries.
       prepare: ``x -> ctx``, one variant's inputs ``x`` (a pytree of arrays: its ``Params``, and any other
         per-variant array) to what its steps read (the variant's model, say).  Batched runs call it again
         inside each step, so it should be cheap.
@@ -144,13 +140,9 @@ def run(rig: Rig, xb):
 
 
 def compiled(rig: Rig) -> tracecache.CachedJit:
-    """``jit`` of :func:`run` for ``rig``, each trace counted in ``TRACE_COUNT[rig.name]``.
+    """``jit`` of :func:`run` for ``rig``.
 
     The result is a :class:`mjxleg.rollout.tracecache.CachedJit`: called, or ``.lower(xb).compile()``-d, as
     a ``jax.jit``; a second process loads the traced program instead of tracing it again.  Callers cache it
     per rig description, so repeated calls of the same shapes never recompile."""
-    def batched(xb):
-        TRACE_COUNT[rig.name] += 1
-        return run(rig, xb)
-
-    return tracecache.CachedJit(batched, key=rig.key, name=rig.name)
+    return tracecache.CachedJit(functools.partial(run, rig), key=rig.key, name=rig.name)

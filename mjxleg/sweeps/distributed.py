@@ -128,17 +128,6 @@ def client_for(workers: int | None = None, scheduler: str | None = None, **clust
         yield client
 
 
-def _trace_count() -> int:
-    from mjxleg import rollout
-
-    return rollout.TRACE_COUNT["rollout"]
-
-
-def worker_trace_counts(client) -> dict:
-    """How many times each worker has traced a rollout (worker address -> count)."""
-    return client.run(_trace_count)
-
-
 def _program_counts() -> dict:
     from mjxleg.rollout import tracecache
 
