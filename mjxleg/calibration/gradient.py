@@ -239,13 +239,9 @@ def _build_update(scenario: Scenario, free: tuple, nstart: int, ref_keys: tuple,
     return jax.jit(update)
 
 
-def _signature(args) -> tuple:
-    leaves, tree = jax.tree_util.tree_flatten(args)
-    return tree, tracecache.signature(leaves)
-
-
 def _compiled_update(key, args, builder):
-    full = (key, _signature(args))
+    leaves, tree = jax.tree_util.tree_flatten(args)
+    full = (key, tree, tracecache.signature(leaves))     # the one signature helper: tracecache's
     if full not in _COMPILED:
         t0 = time.perf_counter()
         _COMPILED[full] = builder().lower(*args).compile()
