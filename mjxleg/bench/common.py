@@ -17,10 +17,11 @@ GRAD_BATCH = 64
 MASSES = np.arange(0.0, 8.0)  # the default study's buttock masses (kg), cycled over the variants
 # "equal accuracy" (the speed goal's definition): every peak metric of the default study within
 # ACCURACY_TOL relative of a run of the same model at FINE_TIMESTEP; each side is timed at the largest of
-# its candidate timesteps that meets it (ours: 1e-4 s is the project's largest, constants.DEFAULT_TIMESTEP)
+# its candidate timesteps that meets it.  Ours: the studies run at constants.DEFAULT_TIMESTEP (1e-4 s); the
+# explicit step stays stable up to 2e-4 s, so the candidates reach that far, each checked against the 1 %
 FINE_TIMESTEP = 25e-6        # s
 ACCURACY_TOL = 0.01
-OUR_TIMESTEPS = (1e-4, 5e-5)                  # s, largest first
+OUR_TIMESTEPS = (2e-4, 1.5e-4, 1.25e-4, 1e-4, 5e-5)   # s, largest first
 # native: 500, 200 and 100 µs as the speed goal names them, and 50 µs, so that a native model which needs a
 # finer step than 100 µs for 1 % gets one (the ratio is also reported with native at 100 µs)
 NATIVE_TIMESTEPS = (5e-4, 2e-4, 1e-4, 5e-5)   # s, largest first
