@@ -83,7 +83,8 @@ REVERSE_METRIC = "soft_femur_up_moment"
 
 
 def check_reverse(duration: float = 0.015, x0=(2.0, 1.0), x1=(3.0, 0.9), rel_step: float = 1e-4,
-                  damage_width: float = 0.02, anthropometry: str = "us50m", forward: bool = True) -> dict:
+                  damage_width: float = 0.02, anthropometry: str = "us50m", forward: bool = True,
+                  batch: bool = True) -> dict:
     """Reverse mode: ``jax.grad`` of the smooth femur-up moment peak (N m) w.r.t. ``PARAMS`` against central FD.
 
     (a) One rollout, ``rollout.run_one`` (no checkpointing) at ``x0``: the scalar is the peak
@@ -102,7 +103,9 @@ def check_reverse(duration: float = 0.015, x0=(2.0, 1.0), x1=(3.0, 0.9), rel_ste
     Args:
       duration: simulated time (s).  x0, x1: the points (kg, -).  rel_step: FD step relative to the
         perturbed coordinate.  damage_width: rupture-mask temperature.  forward: also take ``jax.jacfwd``
-        at ``x0`` (one more compile; ``--no-forward`` leaves it out).
+        at ``x0`` (one more compile; ``--no-forward`` leaves it out).  batch: also check (b) (the
+        checkpointed batch gradient, the longest compile of the checks: ~5 min on 2 busy cores;
+        ``--no-batch`` leaves it out, and the ``_batch`` entries are then None).
 
     Returns:
       dict with dtype, metric, params, x0, xb (the batch points), and for (a) value (N m), grad
@@ -149,21 +152,26 @@ def check_reverse(duration: float = 0.015, x0=(2.0, 1.0), x1=(3.0, 0.9), rel_ste
     g_fwd = np.asarray(jax.jit(jax.jacfwd(f_one))(x)) if forward else None
     fd = central(lambda v: vg_one(v)[0], x)
 
+    def rel(a, b):
+        return (np.abs(a - b) / np.abs(b)).tolist()
+
+    out = {"dtype": str(y0.dtype), "duration": sc.duration, "metric": REVERSE_METRIC, "params": tuple(PARAMS),
+           "x0": [float(v) for v in x0], "value": float(y0), "grad": g.tolist(),
+           "grad_fwd": None if g_fwd is None else g_fwd.tolist(), "fd": fd.tolist(), "rel": rel(g, fd),
+           "rel_fwd": None if g_fwd is None else rel(g, g_fwd)}
+    out.update(xb=None, value_batch=None, grad_batch=None, fd_batch=None, rel_batch=None, rel_fwd_batch=None)
+    if not batch:
+        return out
     xb = jnp.asarray([x0, x1], dtype=float)
     vg_batch = jax.jit(jax.value_and_grad(f_batch, has_aux=True))
     (_, yb), gb = vg_batch(xb)
     gb = np.asarray(gb)
     fd_b = central(lambda v: vg_batch(v)[0][0], xb)
 
-    def rel(a, b):
-        return (np.abs(a - b) / np.abs(b)).tolist()
-
-    return {"dtype": str(y0.dtype), "duration": sc.duration, "metric": REVERSE_METRIC, "params": tuple(PARAMS),
-            "x0": [float(v) for v in x0], "xb": np.asarray(xb).tolist(),
-            "value": float(y0), "grad": g.tolist(), "grad_fwd": None if g_fwd is None else g_fwd.tolist(),
-            "fd": fd.tolist(), "rel": rel(g, fd), "rel_fwd": None if g_fwd is None else rel(g, g_fwd),
-            "value_batch": np.asarray(yb).tolist(), "grad_batch": gb.tolist(), "fd_batch": fd_b.tolist(),
-            "rel_batch": rel(gb, fd_b), "rel_fwd_batch": None if g_fwd is None else rel(gb[0], g_fwd)}
+    out.update(xb=np.asarray(xb).tolist(), value_batch=np.asarray(yb).tolist(), grad_batch=gb.tolist(),
+               fd_batch=fd_b.tolist(), rel_batch=rel(gb, fd_b),
+               rel_fwd_batch=None if g_fwd is None else rel(gb[0], g_fwd))
+    return out
 
 
 RIG_METRICS = ("soft_pmcl_rupture_time", "support_force")
@@ -212,12 +220,16 @@ def main(argv=None) -> int:
                       help="check reverse mode, jax.grad through run_one and checkpointed run_batch (check_reverse)")
     ap.add_argument("--no-forward", action="store_true",
                     help="with --reverse: leave out the comparison with jax.jacfwd (one compile less)")
+    ap.add_argument("--no-batch", action="store_true",
+                    help="with --reverse: leave out the checkpointed run_batch gradient (the longest compile)")
     args = ap.parse_args(argv)
     fn = (check_kajzer if args.rig else check_fracture if args.fracture
           else check_reverse if args.reverse else check)
     kw = {} if args.duration is None else {"duration": args.duration}
     if args.reverse and args.no_forward:
         kw["forward"] = False
+    if args.reverse and args.no_batch:
+        kw["batch"] = False
     print(json.dumps(fn(**kw)))
     return 0
 

@@ -39,6 +39,28 @@ def pytest_xdist_auto_num_workers(config):
     return max(1, min(os.cpu_count() or 1, MAX_WORKERS))
 
 
+# The slow tier is a few long, compile-bound modules.  pytest-xdist starts the modules with the most tests
+# first, which starts these few-test ones last and leaves one worker alone with one of them at the end; the
+# slow tier starts them first instead (longest first; worker time in .ci/run, 2 cores: seed004_fit ~640 s,
+# gradient ~450 s, dynamics ~360 s, engine_stages ~290 s, every other module under ~160 s).
+SLOW_TIER_LONGEST_FIRST = ("test_seed004_fit.py", "test_gradient.py", "test_dynamics.py", "test_engine_stages.py")
+
+
+def _slow_tier(config) -> bool:
+    return config.getoption("markexpr", "") == "slow"
+
+
+def pytest_configure(config):
+    if _slow_tier(config) and hasattr(config.option, "loadscopereorder"):
+        config.option.loadscopereorder = False     # keep the order below (pytest-xdist --no-loadscope-reorder)
+
+
+def pytest_collection_modifyitems(config, items):
+    if _slow_tier(config):
+        rank = {name: i for i, name in enumerate(SLOW_TIER_LONGEST_FIRST)}
+        items.sort(key=lambda item: rank.get(item.path.name, len(rank)))   # stable: each module keeps its order
+
+
 def pytest_sessionfinish(session, exitstatus):
     """Remove the temporary cache folder this run made, not one given in ``$MJXLEG_TEST_CACHE_DIR`` (a
     pytest-xdist worker inherits the controller's folder in that variable, so only the controller removes it)."""

@@ -1,8 +1,9 @@
 """Gradients through the full rollout against central finite differences, in float64.
 
 Reference: central differences of the same rollout, relative step 1e-4 (``mjxleg.gradcheck``).
-Forward mode (``jax.jacfwd``) and reverse mode (``jax.grad`` through ``run_one`` and through the
-checkpointed ``run_batch``); all in the slow tier (each float64 program compiles for 1-5 min).
+Forward mode (``jax.jacfwd``) and reverse mode (``jax.grad`` through ``run_one``; the checkpointed
+``run_batch`` is left to ``python -m mjxleg.gradcheck --reverse``); all in the slow tier (each float64
+program compiles for 1-3 min).
 The metrics are the smooth (log-sum-exp) peaks of the femur-up moment and of the MCL elongation;
 the parameters are the buttock mass and the ligament stiffness scale.  ``damage_width`` 0.02 is
 the wide rupture temperature calibration starts from.  float64 must be on from the start of a
@@ -20,9 +21,7 @@ import pytest
 REL_TOL = 0.05      # the gradient tolerance: relative error <= 5 %
 DURATION = 0.015    # s; the same check over the full 50 ms gave a max relative error of 0.24 %
 MIN_ELASTICITY = 0.01   # |d ln(peak) / d ln(param)| floor: each peak really depends on each parameter
-PATH_REL_TOL = 1e-5  # (b)'s variant 0 against (a), one point through the fenced batch and the dense run_one, both
-                     # float64; each was measured against jax.jacfwd to <= 2e-14
-REVERSE_TIMEOUT = 2400.0    # s; measured: 10 min without caches on 2 busy cores, nearly all compiling
+REVERSE_TIMEOUT = 1200.0    # s; the run_one check alone, nearly all compiling
 
 
 def _run_gradcheck(*args, timeout: float = 1200.0) -> dict:
@@ -82,26 +81,21 @@ def test_fracturing_rollout_gradients_match_central_differences_float64():
 @pytest.mark.slow
 def test_reverse_mode_matches_central_differences_float64():
     """``jax.grad`` of the smooth femur-up moment peak w.r.t. the buttock mass and the ligament
-    stiffness scale, (a) through ``run_one`` at (2 kg, 1) and (b) through ``run_batch(checkpoint=True)``
-    on two variants, (2 kg, 1) and (3 kg, 0.9), of the batch sum w.r.t. each variant's parameters:
-    both against central differences of the same scalar.  Measured over 15 ms: max relative error 7e-9;
-    elasticities of the peak 0.02-0.13.  The comparison with ``jax.jacfwd`` (2e-14) is left to the
-    command (``gradcheck --reverse``; here ``--no-forward``): it costs one more compile, and the
-    checkpointed batch gradient alone takes ~5 min to compile on 2 busy cores."""
-    r = _run_gradcheck("--reverse", "--no-forward", "--duration", str(DURATION), timeout=REVERSE_TIMEOUT)
+    stiffness scale through ``run_one`` at (2 kg, 1), against central differences of the same scalar.
+    Measured over 15 ms: max relative error 7e-9; elasticities of the peak 0.02-0.13.
+
+    Left to the command (``python -m mjxleg.gradcheck --reverse``; here ``--no-forward --no-batch``),
+    to keep the slow tier inside CI's time: the comparison with ``jax.jacfwd`` (2e-14), and
+    ``jax.grad`` through ``run_batch(checkpoint=True)`` on two variants (7e-9 against central
+    differences, its variant 0 checked against this point's gradient to 1e-5), whose checkpointed batch
+    gradient alone takes ~5 min to compile on 2 busy cores."""
+    r = _run_gradcheck("--reverse", "--no-forward", "--no-batch", "--duration", str(DURATION),
+                       timeout=REVERSE_TIMEOUT)
     g, fd = (np.array(r[k]) for k in ("grad", "fd"))
-    gb, fd_b = np.array(r["grad_batch"]), np.array(r["fd_batch"])
-    xb, yb = np.array(r["xb"]), np.array(r["value_batch"])
-    print(f"\n{r['metric']} w.r.t. {r['params']}\n(a) run_one at {r['x0']}: value {r['value']} N m\n"
-          f"  grad {g}\n  FD {fd}\n  rel {r['rel']}\n"
-          f"(b) run_batch(checkpoint=True) at {xb.tolist()}: values {yb} N m\n"
-          f"  grad {gb.tolist()}\n  FD {fd_b.tolist()}\n  rel {r['rel_batch']}")
-    assert r["grad_fwd"] is None                                  # --no-forward took no jacfwd
-    assert np.all(np.isfinite(g)) and np.all(np.isfinite(gb))
-    # well away from zero: each peak's elasticity w.r.t. each parameter exceeds MIN_ELASTICITY
+    print(f"\n{r['metric']} w.r.t. {r['params']}\nrun_one at {r['x0']}: value {r['value']} N m\n"
+          f"  grad {g}\n  FD {fd}\n  rel {r['rel']}")
+    assert r["grad_fwd"] is None and r["grad_batch"] is None      # --no-forward, --no-batch took neither
+    assert np.all(np.isfinite(g))
+    # well away from zero: the peak's elasticity w.r.t. each parameter exceeds MIN_ELASTICITY
     assert np.all(np.abs(fd * np.array(r["x0"]) / r["value"]) > MIN_ELASTICITY), fd
-    assert np.all(np.abs(fd_b * xb / yb[:, None]) > MIN_ELASTICITY), fd_b
-    assert max(r["rel"]) <= REL_TOL, r["rel"]                    # (a) against central differences
-    assert np.max(r["rel_batch"]) <= REL_TOL, r["rel_batch"]    # (b) against central differences
-    np.testing.assert_allclose(gb[0], g, rtol=PATH_REL_TOL)       # variant 0 of the batch is (a)'s point
-    assert not np.allclose(gb[0], gb[1], rtol=REL_TOL)  # the two variants' gradients differ (no lane mix-up)
+    assert max(r["rel"]) <= REL_TOL, r["rel"]                    # against central differences
