@@ -28,11 +28,16 @@ NATIVE_TIMESTEPS = (5e-4, 2e-4, 1e-4, 5e-5)   # s, largest first
 NATIVE_TIMESTEP_ALSO = 1e-4                   # s: ``ratio_native_at_1e-4``
 
 
-def cores() -> int:
-    """The cores this process may run on (its affinity where the OS has one)."""
+def core_ids() -> list[int]:
+    """The ids of the cores this process may run on, sorted (its affinity where the OS has one)."""
     import os
 
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else list(range(os.cpu_count()))
+
+
+def cores() -> int:
+    """How many cores this process may run on (:func:`core_ids`)."""
+    return len(core_ids())
 
 
 def log(msg: str) -> None:

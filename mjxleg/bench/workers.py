@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mjxleg.bench.common import CHUNK, cores, scenario, variant_params
+from mjxleg.bench.common import CHUNK, core_ids, cores, scenario, variant_params
 
 
 def forward_in_process(sc, n: int, repeat: int = 1) -> dict:
@@ -104,7 +104,7 @@ def forward_workers(sc_kw: dict, n: int, workers: int | None = None, chunk: int 
     with tempfile.TemporaryDirectory() as tmp:
         go = Path(tmp) / "go"
         procs, readies = [], []
-        core_ids = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else list(range(workers))
+        ids = core_ids()
 
         def wait_ready():
             while not all(r.exists() for r in readies):
@@ -115,7 +115,7 @@ def forward_workers(sc_kw: dict, n: int, workers: int | None = None, chunk: int 
         for w in range(workers):
             ready = Path(tmp) / f"ready{w}"
             readies.append(ready)
-            spec = dict(n=per, chunk=chunk, start=w * per, core=core_ids[w % len(core_ids)], scenario=sc_kw,
+            spec = dict(n=per, chunk=chunk, start=w * per, core=ids[w % len(ids)], scenario=sc_kw,
                         ready=str(ready), go=str(go), repeats=repeats)
             procs.append(subprocess.Popen([sys.executable, "-m", "mjxleg.bench", "--worker", json.dumps(spec)],
                                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True))
