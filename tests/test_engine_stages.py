@@ -11,7 +11,7 @@ or displacement, every dof moving, random ``qfrc_applied`` and ``xfrc_applied``.
 - the factorisation, through what it is for: ``M^-1 b`` for three vectors ``b`` against ``mj_solveM``
   (the engine's tree ``L'DL`` lives inside ``solve_tree`` and is never formed as ``qLD``);
 - the bias forces ``qfrc_bias`` and the passive forces ``qfrc_passive``;
-- ``qacc`` with the applied forces;
+- ``qacc`` with the applied forces (``smooth_force`` solved with the mass matrix, as ``dynamics.acceleration``);
 - one ``mj_step`` (Euler, as every model here): ``qpos`` and ``qvel`` after it.
 
 Every set-up (isolated limb, standing limb, full body, Kajzer rig, EEVC legform) runs both paths of
@@ -51,6 +51,7 @@ from conftest import random_state
 import mjxleg
 from mjxleg.physics import dynamics
 from mjxleg.rigs import legform
+from mjxleg.rollout import tracecache
 
 SETUPS = ("isolated", "standing", "full_body", "kajzer", "legform")
 PATHS = ("dense", "tree")
@@ -115,7 +116,7 @@ def _engine(mj: mujoco.MjModel, path: str):
     tree = dynamics.tree_of(mj)
     mass, inertia = jnp.asarray(mj.body_mass, jnp.float32), jnp.asarray(mj.body_inertia, jnp.float32)
 
-    @jax.jit
+    @tracecache.jit   # compiled with the rollout's compile options
     def stages(pred, qpos, qvel, qfrc, xfrc, rhs):
         # the rollout's fence: a traced, always-true predicate (a constant one could be folded away)
         with dynamics.fence(pred) if path == "tree" else contextlib.nullcontext():
@@ -123,12 +124,15 @@ def _engine(mj: mujoco.MjModel, path: str):
             crb = dynamics.composite_inertia(tree, s)
             f = dynamics.dof_inertia(tree, s, crb)
             M = dynamics.mass_matrix(tree, f, s.cdof, jnp.float32)
-            x = dynamics.solve_tree(tree, f, s.cdof, rhs.T) if path == "tree" else dynamics.solve(M, rhs.T)
             zero_q, zero_x = jnp.zeros_like(qfrc), jnp.zeros_like(xfrc)
             bias = -dynamics.applied_minus_bias(tree, s, zero_q, zero_x)
             passive = dynamics.add_passive(tree, s, zero_q, jnp.float32)
-            qacc = dynamics.acceleration(tree, s, qfrc, xfrc)
-            # dynamics.step is acceleration + integrate; integrating this qacc keeps one solve fewer to compile
+            # dynamics.acceleration is smooth_force solved with M: one solve of the three b and of that
+            # force, so each case compiles one unrolled factorisation (the full body's takes minutes)
+            b4 = jnp.concatenate([rhs.T, dynamics.smooth_force(tree, s, qfrc, xfrc)[:, None]], axis=1)
+            x4 = dynamics.solve_tree(tree, f, s.cdof, b4) if path == "tree" else dynamics.solve(M, b4)
+            x, qacc = x4[:, :3], x4[:, 3]
+            # dynamics.step is acceleration + integrate
             new = dynamics.integrate(tree, s, qacc, jnp.zeros((), jnp.float32), jnp.float32)
         return dict(xpos=out["xpos"], xmat=out["xmat"], xipos=out["xipos"], subtree_com=out["subtree_com"],
                     cinert=s.cinert, cdof=s.cdof, cvel=s.cvel, cdof_dot=s.cdof_dot, crb=jnp.stack(crb), M=M,
@@ -148,7 +152,7 @@ def _case(setup: str, path: str):
     return out, ref, dict(qpos=qpos.astype(float), qvel=qvel.astype(float), timestep=float(mj.opt.timestep))
 
 
-# The fenced programs of the human models take 25 s (Kajzer rig) to ~5 min (full body) each to compile on 2
+# The fenced programs of the human models take 25 s (Kajzer rig) to ~3 min (full body) each to compile on 2
 # cores, the dense ones and the legform's fenced one 2-19 s (measured with an empty cache).  The fast tier,
 # which compiles everything afresh in its own cache, runs every dense case and the legform's fenced one; the
 # fenced human cases run in the slow tier (pytest -m slow).  The fast tier's sweep test

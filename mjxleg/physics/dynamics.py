@@ -585,10 +585,16 @@ def add_passive(tree: Tree, s: Stage1, rhs, dtype):
     return rhs
 
 
+def smooth_force(tree: Tree, s: Stage1, qfrc_applied, xfrc_applied):
+    """Passive + applied - bias forces (nv,): the right-hand side of ``M qacc`` (MuJoCo ``qfrc_smooth``
+    without actuators), from :func:`applied_minus_bias` and :func:`add_passive`."""
+    return add_passive(tree, s, applied_minus_bias(tree, s, qfrc_applied, xfrc_applied), qfrc_applied.dtype)
+
+
 def acceleration(tree: Tree, s: Stage1, qfrc_applied, xfrc_applied):
     """``qacc`` (nv,) from the stage-1 quantities, generalised forces ``qfrc_applied`` (nv,) and
     body wrenches ``xfrc_applied`` (nbody, 6: force, torque at ``xipos``), as MJX
-    ``fwd_acceleration`` (passive + applied - bias, solved with the mass matrix).
+    ``fwd_acceleration`` (:func:`smooth_force` solved with the mass matrix).
 
     The stages (:func:`composite_inertia`, :func:`dof_inertia`, :func:`mass_matrix`,
     :func:`applied_minus_bias`, :func:`add_passive`, :func:`solve_tree` / :func:`solve`) are
@@ -596,7 +602,7 @@ def acceleration(tree: Tree, s: Stage1, qfrc_applied, xfrc_applied):
     dtype = qfrc_applied.dtype
     # composite inertias, then the mass matrix M[i, j] = cdof_j . (crb_body(i) cdof_i) on the dof tree
     f = dof_inertia(tree, s, composite_inertia(tree, s))
-    rhs = add_passive(tree, s, applied_minus_bias(tree, s, qfrc_applied, xfrc_applied), dtype)
+    rhs = smooth_force(tree, s, qfrc_applied, xfrc_applied)
     if _FENCE:  # the batched forward rollout: the unrolled tree L'DL (fastest on XLA:CPU, compiles in ~20 s)
         return solve_tree(tree, f, s.cdof, rhs)
     # single or differentiated calls: the dense matrix and a Cholesky solve, whose gradient graph is small
