@@ -30,7 +30,9 @@ def quick_fits():
     changed_iso.loc[iso, metrics] = changed_iso.loc[iso, metrics] * 1.7 + 5.0
     changed_full = tab.copy()
     changed_full.loc[(tab["model"] == "full") & (tab["shape"] == "shape1"), "femur_mid_moment_Nm"] *= 1.5
-    return {name: seed004_fit.fit(t, quick=True, verbose=False)
+    # what the fit reads does not depend on the model it simulates, and the isolated limb's program compiles
+    # faster than the full body's
+    return {name: seed004_fit.fit(t, quick=True, verbose=False, setup="isolated")
             for name, t in (("orig", tab), ("iso", changed_iso), ("full", changed_full))}
 
 
@@ -115,11 +117,18 @@ def test_params_not_batched_over_the_cases_is_refused():
 def test_checked_in_set_equals_a_fresh_fit():
     """Acceptance of the calibrated model: the fit ``mjxleg run seed004_fit`` makes (``seed004_fit.fit`` on
     seed 004's tables, then ``param_set_of``, as ``seed004_fit.run`` does) reproduces the checked-in
-    ``seed004_fullbody`` set, every value to 1 % relative.  Slow tier: the full fit, ~1-3 min; the
-    study's tables, predictions and plot after the fit are left to the study run."""
-    fresh = seed004_fit.param_set_of(seed004_fit.fit(published.seed004_tables(), verbose=False), quick=False)
-    fresh = paramsets.from_json(fresh.to_json())   # through the file format, as the study writes it
+    ``seed004_fullbody`` set, every value to 1 % relative, and the winning start's recorded final loss to 1e-3.
+
+    Run from the winning start of the record only: the starts are fitted one after another and independently
+    (``calibrate_batched``), so that start's fit is the study's.  What this leaves unchecked is the choice
+    among the six starts (their recorded final losses are 0.796-0.837); ``mjxleg run seed004_fit`` reruns
+    all six.  The study's tables, predictions and plot after the fit are left to the study run."""
     shipped = paramsets.load(paramsets.DEFAULT)
+    prov = shipped.provenance
+    best = int(np.argmin(prov["final_losses"]))
+    r = seed004_fit.fit(published.seed004_tables(), verbose=False, starts=[prov["starts"][best]])
+    np.testing.assert_allclose(r.loss, prov["final_losses"][best], rtol=1e-3)
+    fresh = paramsets.from_json(seed004_fit.param_set_of(r, quick=False).to_json())   # the file format
     assert [e.name for e in fresh.entries] == [e.name for e in shipped.entries]
     for a, b in zip(fresh.entries, shipped.entries):
         np.testing.assert_allclose(a.value, b.value, rtol=0.01, err_msg=a.name)

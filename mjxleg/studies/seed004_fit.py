@@ -119,13 +119,20 @@ def reference_rows(table: pd.DataFrame) -> list:
     return [full.loc[s, list(FIT_METRICS)].astype(float) for s in FIT_SHAPES]
 
 
-def fit(table: pd.DataFrame | None = None, *, quick: bool = False, verbose: bool = True):
-    """Run the calibration; returns the ``BatchedFitResult``."""
+def fit(table: pd.DataFrame | None = None, *, quick: bool = False, verbose: bool = True, starts=None,
+        setup: str = "full_body"):
+    """Run the calibration; returns the ``BatchedFitResult``.
+
+    ``starts``: the (nstart, 5) starting values (default ``STARTS``, or its first row when ``quick``); each
+    start's fit is independent of the others.  ``setup``: the model the fit simulates (the study fits the
+    full body; the tests of what the fit reads run it on the isolated limb, a smaller program to compile)."""
     table = published.seed004_tables() if table is None else table
     p0 = P.stack([case_params(s) for s in FIT_SHAPES])
-    return calibrate_batched(scenario(quick), p0, free=FREE, reference=reference_rows(table), bounds=BOUNDS,
-                             starts=STARTS[:1] if quick else STARTS, max_nfev=2 if quick else MAX_NFEV,
-                             fd_step=FD_STEP, verbose=verbose)
+    if starts is None:
+        starts = STARTS[:1] if quick else STARTS
+    return calibrate_batched(scenario(quick, setup), p0, free=FREE, reference=reference_rows(table),
+                             bounds=BOUNDS, starts=starts, max_nfev=2 if quick else MAX_NFEV, fd_step=FD_STEP,
+                             verbose=verbose)
 
 
 def _table_digest() -> str:
