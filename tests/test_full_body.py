@@ -18,8 +18,17 @@ from mjxleg.rollout import reference
 MASS_RTOL = 1e-6        # total mass against the anthropometry's body mass (MJCF written to 6 digits)
 MIRROR_ATOL = 1e-6      # m: right-leg ligament lengths against the left leg's at t = 0
 QPOS_ATOL = 1e-4        # m or rad: MJX (float32) against MuJoCo C over 10 ms
-FULL = mjxleg.Scenario(anthropometry="cn50m", setup="full_body", frontend="shape1", duration=0.010,
-                       record=("qpos", "part_force"), record_every=1)
+# One scenario for the comparison with MuJoCo C and the 50 ms impact: one program to compile (minutes)
+FULL = mjxleg.Scenario(anthropometry="cn50m", setup="full_body", frontend="shape1", duration=0.05,
+                       record=("qpos", "part_force", "xpos", "vehicle_x"), record_every=1)
+C_STEPS = round(0.010 / FULL.timestep)   # MuJoCo C is compared over the first 10 ms
+
+
+@pytest.fixture(scope="module")
+def full_run():
+    """(params, the 50 ms ``simulate`` of ``FULL``) with the default parameters."""
+    p = mjxleg.make_params({}, hip_height=FULL.hip_height)
+    return p, mjxleg.simulate(FULL, p)
 
 
 def _bid(m, n):
@@ -71,21 +80,19 @@ def test_right_leg_is_the_mirror_of_the_left():
 
 
 @pytest.mark.slow
-def test_full_body_mjx_matches_mujoco_c():
-    p = mjxleg.make_params({}, hip_height=FULL.hip_height)
-    r = mjxleg.simulate(FULL, p)
-    c = reference.simulate_c(FULL, p)
-    err = np.abs(r.records["qpos"] - c["qpos"]).max()
+def test_full_body_mjx_matches_mujoco_c(full_run):
+    p, r = full_run
+    c = reference.simulate_c(FULL, p, nstep=C_STEPS)
+    err = np.abs(r.records["qpos"][:C_STEPS] - c["qpos"]).max()
     assert err < QPOS_ATOL, f"max |qpos MJX - C| = {err:.3g} over 10 ms"
     assert c["part_force"][:, 0].max() > 2000.0   # the bumper struck within the window
 
 
 @pytest.mark.slow
-def test_full_body_impact_is_sane():
+def test_full_body_impact_is_sane(full_run):
     """40 km/h, Shape 1: the leg is struck and carried, the pedestrian is pushed and the vehicle barely slows."""
-    sc = mjxleg.Scenario(anthropometry="cn50m", setup="full_body", frontend="shape1", duration=0.05,
-                         record=("xpos", "vehicle_x"), record_every=10)
-    r = mjxleg.simulate(sc)
+    sc = FULL
+    _, r = full_run
     assert r.status == "ok", r.status
     lm = sc.model()
     xp = r.records["xpos"]
