@@ -51,7 +51,6 @@ from conftest import random_state
 import mjxleg
 from mjxleg.physics import dynamics
 from mjxleg.rigs import legform
-from mjxleg.rollout import tracecache
 
 SETUPS = ("isolated", "standing", "full_body", "kajzer", "legform")
 PATHS = ("dense", "tree")
@@ -116,7 +115,7 @@ def _engine(mj: mujoco.MjModel, path: str):
     tree = dynamics.tree_of(mj)
     mass, inertia = jnp.asarray(mj.body_mass, jnp.float32), jnp.asarray(mj.body_inertia, jnp.float32)
 
-    @tracecache.jit   # compiled with the rollout's compile options
+    @jax.jit
     def stages(pred, qpos, qvel, qfrc, xfrc, rhs):
         # the rollout's fence: a traced, always-true predicate (a constant one could be folded away)
         with dynamics.fence(pred) if path == "tree" else contextlib.nullcontext():
