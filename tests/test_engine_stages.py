@@ -110,13 +110,23 @@ def _reference(mj: mujoco.MjModel, qpos, qvel, qfrc, xfrc, b):
     return ref
 
 
+LANES = 4   # the tree path runs batched, as the rollout: the three b and the applied forces, one lane each
+
+
 def _engine(mj: mujoco.MjModel, path: str):
-    """One jitted function of the state returning every stage, on the ``dense`` or ``tree`` path."""
+    """One jitted function of the state returning every stage, on the ``dense`` or ``tree`` path.
+
+    The ``tree`` path runs as the batched rollout does: ``vmap``-ed over ``LANES`` copies of the state (given
+    as (LANES, ...) arrays, so that XLA cannot fold them into one), inside ``dynamics.fence``, each lane one
+    ``solve_tree`` of one right-hand side: the three ``b``, then ``dynamics.smooth_force``, whose solve is
+    ``qacc`` (``dynamics.acceleration``).  Unbatched, the unrolled factorisation of the full body took 5-6 min
+    and ~20 GB to compile.  The ``dense`` path runs unbatched, as ``simulate()``, one Cholesky solve of the
+    four columns."""
     tree = dynamics.tree_of(mj)
     mass, inertia = jnp.asarray(mj.body_mass, jnp.float32), jnp.asarray(mj.body_inertia, jnp.float32)
 
-    @jax.jit
-    def stages(pred, qpos, qvel, qfrc, xfrc, rhs):
+    def lane(pred, qpos, qvel, qfrc, xfrc, b, w):
+        """Every stage at the state, and the path's solve of ``b + w * smooth_force``."""
         # the rollout's fence: a traced, always-true predicate (a constant one could be folded away)
         with dynamics.fence(pred) if path == "tree" else contextlib.nullcontext():
             out, s = dynamics.forward(tree, qpos, qvel, mass, inertia)
@@ -126,16 +136,30 @@ def _engine(mj: mujoco.MjModel, path: str):
             zero_q, zero_x = jnp.zeros_like(qfrc), jnp.zeros_like(xfrc)
             bias = -dynamics.applied_minus_bias(tree, s, zero_q, zero_x)
             passive = dynamics.add_passive(tree, s, zero_q, jnp.float32)
-            # dynamics.acceleration is smooth_force solved with M: one solve of the three b and of that
-            # force, so each case compiles one unrolled factorisation (the full body's takes minutes)
-            b4 = jnp.concatenate([rhs.T, dynamics.smooth_force(tree, s, qfrc, xfrc)[:, None]], axis=1)
-            x4 = dynamics.solve_tree(tree, f, s.cdof, b4) if path == "tree" else dynamics.solve(M, b4)
-            x, qacc = x4[:, :3], x4[:, 3]
-            # dynamics.step is acceleration + integrate
-            new = dynamics.integrate(tree, s, qacc, jnp.zeros((), jnp.float32), jnp.float32)
+            sf = dynamics.smooth_force(tree, s, qfrc, xfrc)
+            rhs = b + (w * sf[:, None] if b.ndim == 2 else w * sf)
+            x = dynamics.solve_tree(tree, f, s.cdof, rhs) if path == "tree" else dynamics.solve(M, rhs)
         return dict(xpos=out["xpos"], xmat=out["xmat"], xipos=out["xipos"], subtree_com=out["subtree_com"],
                     cinert=s.cinert, cdof=s.cdof, cvel=s.cvel, cdof_dot=s.cdof_dot, crb=jnp.stack(crb), M=M,
-                    solve=x, qfrc_bias=bias, qfrc_passive=passive, qacc=qacc, qpos1=new.qpos, qvel1=new.qvel)
+                    qfrc_bias=bias, qfrc_passive=passive, x=x), s
+
+    @jax.jit
+    def stages(pred, qpos, qvel, qfrc, xfrc, rhs):
+        b = jnp.concatenate([rhs, jnp.zeros((1, rhs.shape[1]), rhs.dtype)])     # (LANES, nv); the last: 0
+        w = jnp.zeros(LANES, rhs.dtype).at[-1].set(1.0)                         # + smooth_force in the last
+        if path == "tree":
+            out, s = jax.vmap(lane, in_axes=(None, 0, 0, 0, 0, 0, 0))(pred, qpos, qvel, qfrc, xfrc, b, w)
+            x = out.pop("x")                                                    # (LANES, nv)
+            out = {k: v[0] for k, v in out.items()}
+            s = jax.tree_util.tree_map(lambda a: a[-1], s)
+            solve, qacc = x[:-1].T, x[-1]
+        else:
+            out, s = lane(pred, qpos, qvel, qfrc, xfrc, b.T, w)
+            x = out.pop("x")                                                    # (nv, LANES)
+            solve, qacc = x[:, :-1], x[:, -1]
+        # dynamics.step is acceleration + integrate
+        new = dynamics.integrate(tree, s, qacc, jnp.zeros((), jnp.float32), jnp.float32)
+        return dict(**out, solve=solve, qacc=qacc, qpos1=new.qpos, qvel1=new.qvel)
 
     return stages
 
@@ -146,15 +170,18 @@ def _case(setup: str, path: str):
     mj = _model(setup)
     qpos, qvel, qfrc, xfrc, b = _state(mj, SEED)
     ref = _reference(mj, qpos, qvel, qfrc, xfrc, b)
-    out = _engine(mj, path)(jnp.asarray(True), qpos, qvel, qfrc, xfrc, ref["rhs"].astype(np.float32))
+    state = (qpos, qvel, qfrc, xfrc)
+    if path == "tree":   # LANES copies, real inputs
+        state = tuple(np.repeat(x[None], LANES, axis=0) for x in state)
+    out = _engine(mj, path)(jnp.asarray(True), *state, ref["rhs"].astype(np.float32))
     out = {k: np.asarray(v, float) for k, v in jax.device_get(out).items()}
     return out, ref, dict(qpos=qpos.astype(float), qvel=qvel.astype(float), timestep=float(mj.opt.timestep))
 
 
-# The fenced programs of the human models take 25 s (Kajzer rig) to ~3 min (full body) each to compile on 2
-# cores, the dense ones and the legform's fenced one 2-19 s (measured with an empty cache).  The fast tier,
-# which compiles everything afresh in its own cache, runs every dense case and the legform's fenced one; the
-# fenced human cases run in the slow tier (pytest -m slow).  The fast tier's sweep test
+# The fenced (batched) programs of the human models take up to ~1 min each to compile (the full body's 62 s
+# alone, 2.8 GB peak), the dense ones and the legform's fenced one 2-19 s (measured with an empty cache).  The
+# fast tier, which compiles everything afresh in its own cache, runs every dense case and the legform's fenced
+# one; the fenced human cases run in the slow tier (pytest -m slow).  The fast tier's sweep test
 # (tests/test_sweep.py) runs the fenced path of the isolated limb against simulate()'s dense one.
 SLOW_CASES = {("isolated", "tree"), ("standing", "tree"), ("full_body", "tree"), ("kajzer", "tree")}
 CASES = pytest.mark.parametrize("setup,path", [pytest.param(s, p, marks=pytest.mark.slow) if (s, p) in SLOW_CASES
