@@ -136,9 +136,8 @@ def _engine(mj: mujoco.MjModel, path: str):
             zero_q, zero_x = jnp.zeros_like(qfrc), jnp.zeros_like(xfrc)
             bias = -dynamics.applied_minus_bias(tree, s, zero_q, zero_x)
             passive = dynamics.add_passive(tree, s, zero_q, jnp.float32)
-            sf = dynamics.smooth_force(tree, s, qfrc, xfrc)
-            rhs = b + (w * sf[:, None] if b.ndim == 2 else w * sf)
-            x = dynamics.solve_tree(tree, f, s.cdof, rhs) if path == "tree" else dynamics.solve(M, rhs)
+            rhs = b + w * dynamics.smooth_force(tree, s, qfrc, xfrc)       # (nv,) a lane, (LANES, nv) dense
+            x = dynamics.solve_tree(tree, f, s.cdof, rhs) if path == "tree" else dynamics.solve(M, rhs.T).T
         return dict(xpos=out["xpos"], xmat=out["xmat"], xipos=out["xipos"], subtree_com=out["subtree_com"],
                     cinert=s.cinert, cdof=s.cdof, cvel=s.cvel, cdof_dot=s.cdof_dot, crb=jnp.stack(crb), M=M,
                     qfrc_bias=bias, qfrc_passive=passive, x=x), s
@@ -149,14 +148,12 @@ def _engine(mj: mujoco.MjModel, path: str):
         w = jnp.zeros(LANES, rhs.dtype).at[-1].set(1.0)                         # + smooth_force in the last
         if path == "tree":
             out, s = jax.vmap(lane, in_axes=(None, 0, 0, 0, 0, 0, 0))(pred, qpos, qvel, qfrc, xfrc, b, w)
-            x = out.pop("x")                                                    # (LANES, nv)
-            out = {k: v[0] for k, v in out.items()}
+            out = {k: v if k == "x" else v[0] for k, v in out.items()}
             s = jax.tree_util.tree_map(lambda a: a[-1], s)
-            solve, qacc = x[:-1].T, x[-1]
         else:
-            out, s = lane(pred, qpos, qvel, qfrc, xfrc, b.T, w)
-            x = out.pop("x")                                                    # (nv, LANES)
-            solve, qacc = x[:, :-1], x[:, -1]
+            out, s = lane(pred, qpos, qvel, qfrc, xfrc, b, w[:, None])
+        x = out.pop("x")                                                        # (LANES, nv)
+        solve, qacc = x[:-1].T, x[-1]
         # dynamics.step is acceleration + integrate
         new = dynamics.integrate(tree, s, qacc, jnp.zeros((), jnp.float32), jnp.float32)
         return dict(**out, solve=solve, qacc=qacc, qpos1=new.qpos, qvel1=new.qvel)

@@ -597,8 +597,8 @@ def acceleration(tree: Tree, s: Stage1, qfrc_applied, xfrc_applied):
     ``fwd_acceleration`` (:func:`smooth_force` solved with the mass matrix).
 
     The stages (:func:`composite_inertia`, :func:`dof_inertia`, :func:`mass_matrix`,
-    :func:`applied_minus_bias`, :func:`add_passive`, :func:`solve_tree` / :func:`solve`) are
-    separate functions so that tests/test_engine_stages.py compares each against MuJoCo C."""
+    :func:`applied_minus_bias`, :func:`add_passive` (the two in :func:`smooth_force`), :func:`solve_tree` /
+    :func:`solve`) are separate functions so that tests/test_engine_stages.py compares each against MuJoCo C."""
     dtype = qfrc_applied.dtype
     # composite inertias, then the mass matrix M[i, j] = cdof_j . (crb_body(i) cdof_i) on the dof tree
     f = dof_inertia(tree, s, composite_inertia(tree, s))
