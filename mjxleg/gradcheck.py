@@ -21,6 +21,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from mjxleg.rollout import tracecache
+
 METRICS = ("soft_femur_up_moment", "soft_amcl_elongation")
 PARAMS = ("butt_mass", "lig_stiffness_scale")
 
@@ -42,7 +44,7 @@ def _jacobian_check(sc, base, params, metrics, x0, rel_step) -> dict:
     x = jnp.asarray(x0, dtype=float)
     basis = jnp.eye(len(x0), dtype=x.dtype)
 
-    @jax.jit
+    @tracecache.jit
     def value_and_jacfwd(x):
         # jax.jacfwd's own construction (vmap of jvp over the unit tangents), keeping the primal: the central
         # differences below reuse this one program's value, so a check compiles one float64 program, not two
@@ -154,10 +156,10 @@ def check_reverse(duration: float = 0.015, x0=(2.0, 1.0), x1=(3.0, 0.9), rel_ste
         return fd
 
     x = jnp.asarray(x0, dtype=float)
-    vg_one = jax.jit(jax.value_and_grad(f_one))
+    vg_one = tracecache.jit(jax.value_and_grad(f_one))
     y0, g = vg_one(x)
     g = np.asarray(g)
-    g_fwd = np.asarray(jax.jit(jax.jacfwd(f_one))(x)) if forward else None
+    g_fwd = np.asarray(tracecache.jit(jax.jacfwd(f_one))(x)) if forward else None
     fd = central(lambda v: vg_one(v)[0], x)
 
     def rel(a, b):
@@ -171,7 +173,7 @@ def check_reverse(duration: float = 0.015, x0=(2.0, 1.0), x1=(3.0, 0.9), rel_ste
     if not batch:
         return out
     xb = jnp.asarray([x0, x1], dtype=float)
-    vg_batch = jax.jit(jax.value_and_grad(f_batch, has_aux=True))
+    vg_batch = tracecache.jit(jax.value_and_grad(f_batch, has_aux=True))
     (_, yb), gb = vg_batch(xb)
     gb = np.asarray(gb)
     fd_b = central(lambda v: vg_batch(v)[0][0], xb)

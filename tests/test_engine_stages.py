@@ -51,6 +51,7 @@ from conftest import random_state
 import mjxleg
 from mjxleg.physics import dynamics
 from mjxleg.rigs import legform
+from mjxleg.rollout import tracecache
 
 SETUPS = ("isolated", "standing", "full_body", "kajzer", "legform")
 PATHS = ("dense", "tree")
@@ -142,7 +143,7 @@ def _engine(mj: mujoco.MjModel, path: str):
                     cinert=s.cinert, cdof=s.cdof, cvel=s.cvel, cdof_dot=s.cdof_dot, crb=jnp.stack(crb), M=M,
                     qfrc_bias=bias, qfrc_passive=passive, x=x), s
 
-    @jax.jit
+    @tracecache.jit   # compiled with the rollout's compile options
     def stages(pred, qpos, qvel, qfrc, xfrc, rhs):
         b = jnp.concatenate([rhs, jnp.zeros((1, rhs.shape[1]), rhs.dtype)])     # (LANES, nv); the last: 0
         w = jnp.zeros(LANES, rhs.dtype).at[-1].set(1.0)                         # + smooth_force in the last

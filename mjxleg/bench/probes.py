@@ -48,6 +48,7 @@ def gradients(sc, batch: int = GRAD_BATCH) -> dict:
 
     from mjxleg import rollout
     from mjxleg.calibration import mse_rel
+    from mjxleg.rollout import tracecache
 
     lm = sc.model()
     m0 = mjx.put_model(lm.mj, impl="jax")
@@ -79,7 +80,7 @@ def gradients(sc, batch: int = GRAD_BATCH) -> dict:
 
     def timed(f, x):
         t = time.perf_counter()
-        exe = jax.jit(f).lower(x).compile()
+        exe = tracecache.jit(f).lower(x).compile()
         comp = time.perf_counter() - t
         t = time.perf_counter()
         _, g = jax.block_until_ready(exe(x))

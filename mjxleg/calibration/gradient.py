@@ -236,7 +236,7 @@ def _build_update(scenario: Scenario, free: tuple, nstart: int, ref_keys: tuple,
                 z, state, base, lo, hi, ref, width, lr_factor)
         return jax.lax.map(lambda zs: one(*zs, base, lo, hi, ref, width, lr_factor), (z, state))
 
-    return jax.jit(update)
+    return tracecache.jit(update)
 
 
 def _compiled_update(key, args, builder):

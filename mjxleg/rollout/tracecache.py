@@ -43,6 +43,23 @@ CACHE_SIZE_ENV = "MJXLEG_CACHE_MAX_MB"
 DEFAULT_MAX_MB = 2048                # JAX's cache; the exports get a quarter of it
 MIN_COMPILE_TIME_S = 1.0             # compiles shorter than this are not written to disk
 STATS = {"traced": 0, "loaded": 0}   # this process: entries traced and exported, entries loaded from disk
+# XLA:CPU options of every compiled mjxleg program (:func:`jit`).  jaxlib 0.10.2 emits its fusions through the
+# MLIR fusion emitters by default; the older emitters compile our unrolled rollouts faster and run them faster.
+# Measured on this 2-core AMD EPYC, one process, the quickstart's isolated-limb rollout at batch 128: 40.0 s to
+# compile and 206 sims/s with the option, against 56.4 s and 173 sims/s without; the metrics agree to float32
+# rounding (2e-4 relative at most, on the smallest metrics).
+CPU_COMPILER_OPTIONS = {"xla_cpu_use_fusion_emitters": False}
+
+
+def compiler_options() -> dict | None:
+    """The compile options of mjxleg's programs on the default backend: ``CPU_COMPILER_OPTIONS`` on a CPU,
+    none elsewhere."""
+    return dict(CPU_COMPILER_OPTIONS) if jax.default_backend() == "cpu" else None
+
+
+def jit(fn, **kwargs):
+    """``jax.jit(fn, **kwargs)`` with :func:`compiler_options`."""
+    return jax.jit(fn, compiler_options=compiler_options(), **kwargs)
 
 
 @functools.lru_cache(maxsize=1)
@@ -204,10 +221,10 @@ class CachedJit:
             return f
         path = self._entry(treedef, sig)
         if path is None:
-            f = jax.jit(self._fn)
+            f = jit(self._fn)
         else:
             call = self._load_or_export(path, treedef, leaves).call
-            f = jax.jit(lambda *a: call(*jax.tree_util.tree_leaves(a)))
+            f = jit(lambda *a: call(*jax.tree_util.tree_leaves(a)))
         self._jitted[(treedef, sig)] = f
         return f
 
