@@ -69,8 +69,8 @@ VEL_RTOL = 4e-6       # cvel, cdof_dot: of their largest entry [4.1e-7]
 # mass ~1 m away, a float32 cancellation (3e-7 kg m^2 there)
 MASS_RTOL = 2e-3
 SOLVE_RTOL = 1e-3     # M^-1 b, sqrt(M_ii)-weighted: the mass matrix's rounding times its conditioning [1.2e-4]
-FORCE_RTOL = 2e-6     # qfrc_bias, qfrc_passive, weighted by 1/sqrt(M_ii) [2.2e-7]
-ACC_RTOL = 5e-4       # qacc; qvel after a step, of the velocity change; sqrt(M_ii)-weighted [4.6e-5]
+FORCE_RTOL = 2e-6     # qfrc_bias, qfrc_passive, weighted by 1/sqrt(M_ii) [5.4e-7]
+ACC_RTOL = 5e-4       # qacc; qvel after a step, of the velocity change; sqrt(M_ii)-weighted [4.4e-5]
 QPOS_ATOL = 1e-6      # m or rad: qpos after one step [8.2e-8]
 
 

@@ -10,7 +10,7 @@ import mjxleg
 from mjxleg.physics import knee
 from mjxleg.rollout import reference
 
-QPOS_ATOL = 1e-4        # m or rad, over the first 20 ms (float32 MJX; measured ~2e-6)
+QPOS_ATOL = 1e-4        # m or rad, over the first 20 ms (float32; measured 9.3e-7)
 FORCE_RTOL = 1e-3       # of the peak bumper force
 TENDON_ATOL = 1e-6      # m: our ligament length against MuJoCo's own spatial-tendon length
 
