@@ -22,6 +22,7 @@ from mjxleg.bench.common import (
     FINE_TIMESTEP,
     GRAD_BATCH,
     OUR_TIMESTEPS,
+    REPEATS,
     max_relerr,
     pick_timestep,
     variant_params,
@@ -79,12 +80,17 @@ def gradients(sc, batch: int = GRAD_BATCH) -> dict:
         return val, dv.T
 
     def timed(f, x):
+        # compile, one untimed call (its first execution costs more), then the median of REPEATS calls
         t = time.perf_counter()
         exe = tracecache.jit(f).lower(x).compile()
         comp = time.perf_counter() - t
-        t = time.perf_counter()
         _, g = jax.block_until_ready(exe(x))
-        return comp, time.perf_counter() - t, np.asarray(g)
+        runs = []
+        for _ in range(REPEATS):
+            t = time.perf_counter()
+            jax.block_until_ready(exe(x))
+            runs.append(time.perf_counter() - t)
+        return comp, float(np.median(runs)), np.asarray(g)
 
     out, grads = {}, {}
     for nb in (1, batch):
