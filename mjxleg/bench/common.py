@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+import time
 
 import numpy as np
 
@@ -42,6 +43,16 @@ def cores() -> int:
 
 def log(msg: str) -> None:
     print(f"[bench] {msg}", file=sys.stderr, flush=True)
+
+
+def timed_calls(call, repeats: int):
+    """Call ``call()`` ``repeats`` times: the wall time of each call (s) and the last call's result."""
+    runs, out = [], None
+    for _ in range(repeats):
+        t = time.perf_counter()
+        out = call()
+        runs.append(time.perf_counter() - t)
+    return runs, out
 
 
 def scenario(**kw):

@@ -10,11 +10,19 @@ tendon lengths past their rest lengths.
 from __future__ import annotations
 
 import copy
-import time
 
 import numpy as np
 
-from mjxleg.bench.common import ACCURACY_TOL, FINE_TIMESTEP, MASSES, NATIVE_TIMESTEPS, cores, max_relerr, pick_timestep
+from mjxleg.bench.common import (
+    ACCURACY_TOL,
+    FINE_TIMESTEP,
+    MASSES,
+    NATIVE_TIMESTEPS,
+    cores,
+    max_relerr,
+    pick_timestep,
+    timed_calls,
+)
 
 # native contact stiffness: the secant stiffness of a characteristic at this penetration, divided by
 # an effective mass (MuJoCo's soft contacts take stiffness as acceleration per metre): ASSUMPTION values
@@ -147,11 +155,7 @@ def native_run(sc, n: int, nthread: int | None = None, repeats: int = 1, built=N
     datas = [mujoco.MjData(models[0]) for _ in range(nthread)]
     with mjr.Rollout(nthread=nthread) as r:
         r.rollout(model_list[:min(n, 8)], datas, init[:min(n, 8)], nstep=10)  # warm the thread pool
-        runs = []
-        for _ in range(repeats):
-            t = time.perf_counter()
-            st, _ = r.rollout(model_list, datas, init, nstep=nstep)
-            runs.append(time.perf_counter() - t)
+        runs, (st, _) = timed_calls(lambda: r.rollout(model_list, datas, init, nstep=nstep), repeats)
     run_s = float(np.median(runs))
     # the impact happened: the limb's speed along x at the end, against -speed at the start
     nq = models[0].nq

@@ -25,6 +25,7 @@ from mjxleg.bench.common import (
     REPEATS,
     max_relerr,
     pick_timestep,
+    timed_calls,
     variant_params,
 )
 
@@ -85,11 +86,7 @@ def gradients(sc, batch: int = GRAD_BATCH) -> dict:
         exe = tracecache.jit(f).lower(x).compile()
         comp = time.perf_counter() - t
         _, g = jax.block_until_ready(exe(x))
-        runs = []
-        for _ in range(REPEATS):
-            t = time.perf_counter()
-            jax.block_until_ready(exe(x))
-            runs.append(time.perf_counter() - t)
+        runs, _ = timed_calls(lambda: jax.block_until_ready(exe(x)), REPEATS)
         return comp, float(np.median(runs)), np.asarray(g)
 
     out, grads = {}, {}

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mjxleg.bench.common import CHUNK, core_ids, cores, scenario, variant_params
+from mjxleg.bench.common import CHUNK, core_ids, cores, scenario, timed_calls, variant_params
 
 
 def forward_in_process(sc, n: int, repeat: int = 1) -> dict:
@@ -26,11 +26,7 @@ def forward_in_process(sc, n: int, repeat: int = 1) -> dict:
     t = time.perf_counter()
     exe = rollout.compiled_rollout(sc).lower(pb).compile()
     compile_s = time.perf_counter() - t
-    runs = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        out = jax.block_until_ready(exe(pb))
-        runs.append(time.perf_counter() - t)
+    runs, out = timed_calls(lambda: jax.block_until_ready(exe(pb)), repeat)
     nan = int(np.sum(~np.isfinite(np.asarray(out[0]["bumper_force"]))))
     run_s = float(np.median(runs))
     return dict(n=n, compile_s=compile_s, run_s=run_s, runs_s=runs, sims_per_s=n / run_s, nan=nan)
