@@ -4,17 +4,38 @@
 ``mjxleg cache [--clear]``.
 
 The command is an entry point: it sets the process up (:func:`mjxleg.entry.setup_process`), which
-importing mjxleg never does.
+importing mjxleg never does.  The installed ``mjxleg`` script is :func:`console_main`: after ``mjxleg run``
+it leaves the process without the interpreter's teardown (:data:`FAST_EXIT_COMMANDS`).
 """
 
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import sys
 import time
 
 from mjxleg.errors import ParamError
+
+# Commands after which the ``mjxleg`` script leaves with ``os._exit`` once its output is flushed.  The
+# interpreter's own teardown then takes 1.3-1.5 s (measured after a warm ``mjxleg run quickstart`` on this
+# 2-core machine: destroying the loaded XLA executables and jax's objects), and does nothing a study needs:
+# its files are closed and both caches are written before it returns.
+FAST_EXIT_COMMANDS = ("run",)
+
+
+def console_main() -> None:
+    """The ``mjxleg`` script: :func:`main` on ``sys.argv``, then ``sys.exit`` with its code, or, after a
+    command of :data:`FAST_EXIT_COMMANDS`, ``os._exit`` with it once stdout, stderr and logging are flushed."""
+    argv = sys.argv[1:]
+    code = main(argv)
+    if argv[:1] and argv[0] in FAST_EXIT_COMMANDS:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        logging.shutdown()
+        os._exit(code)
+    sys.exit(code)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -197,4 +218,4 @@ def _sweep_or_validate(args) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    console_main()
