@@ -4,13 +4,12 @@ The ``mjxleg`` command, ``python -m mjxleg.gradcheck`` and the benchmark's worke
 :func:`setup_process` first: it turns on the persistent caches (:func:`mjxleg.enable_caches`), picks
 Mesa's EGL for offscreen rendering on a Linux machine without a display (an explicit ``MUJOCO_GL``
 wins; MuJoCo reads it when it is first imported), and keeps the notice ``mujoco.mjx`` prints on stdout
-when its optional warp backend is absent out of the command's output.
+when its optional warp backend is absent out of the command's output, whenever
+``mjxleg.rollout.engine.import_mjx`` first imports it (only where MJX is used).
 """
 
 from __future__ import annotations
 
-import contextlib
-import io
 import os
 import sys
 
@@ -24,9 +23,8 @@ def setup_process() -> None:
     """Set up the process of an entry point (see the module docstring)."""
     if headless() and "mujoco" not in sys.modules:
         os.environ.setdefault("MUJOCO_GL", "egl")
-    with contextlib.redirect_stdout(io.StringIO()):
-        from mujoco import mjx  # noqa: F401
-
+    from mjxleg.rollout import engine
     from mjxleg.rollout.tracecache import enable_caches
 
+    engine.keep_notice_off_stdout()
     enable_caches()

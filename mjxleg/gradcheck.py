@@ -29,12 +29,10 @@ PARAMS = ("butt_mass", "lig_stiffness_scale")
 
 def _jacobian_check(sc, base, params, metrics, x0, rel_step) -> dict:
     """jacfwd and central differences of ``metrics`` w.r.t. ``params`` at ``x0`` for one rollout."""
-    from mujoco import mjx
-
     from mjxleg import rollout
 
     lm = sc.model()
-    m0 = mjx.put_model(lm.mj, impl="jax")
+    m0 = rollout.base_model(lm, sc)
 
     def f(x):
         p = base.replace(**{name: x[i] for i, name in enumerate(params)})
@@ -124,15 +122,13 @@ def check_reverse(duration: float = 0.015, x0=(2.0, 1.0), x1=(3.0, 0.9), rel_ste
       (value_batch: the peak of each variant; rel_fwd_batch compares row 0 with grad_fwd).  Without
       ``forward``, grad_fwd, rel_fwd and rel_fwd_batch are None.
     """
-    from mujoco import mjx
-
     import mjxleg
     from mjxleg import rollout
     from mjxleg.model.params import broadcast
 
     sc = _one_record(dict(anthropometry=anthropometry, duration=duration))
     lm = sc.model()
-    m0 = mjx.put_model(lm.mj, impl="jax")
+    m0 = rollout.base_model(lm, sc)
     base = jax.tree_util.tree_map(jnp.asarray, mjxleg.default_params()).replace(damage_width=damage_width)
     nb = 2
     base_b = broadcast(base, nb)

@@ -99,3 +99,21 @@ def test_unsupported_features_are_named():
 def test_unknown_engine_is_refused():
     with pytest.raises(ParamError, match="engine must be one of"):
         Scenario(engine="warp")
+
+
+def test_model_arrays_are_the_mjx_model_fields():
+    """The default engine carries ``dynamics.ModelArrays`` instead of an ``mjx.Model``.  Reference:
+    ``mjx.put_model`` of the same model; exact (the same conversion of the same float64 arrays)."""
+    from mjxleg import rollout
+
+    sc = Scenario(setup="isolated")
+    lm = sc.model()
+    ours, theirs = rollout.base_model(lm, sc), mjx.put_model(lm.mj, impl="jax")
+    assert isinstance(ours, dynamics.ModelArrays)
+    for name in ("body_mass", "body_inertia"):
+        a, b = getattr(ours, name), getattr(theirs, name)
+        assert a.dtype == b.dtype and a.shape == b.shape
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    assert type(rollout.base_model(lm, Scenario(setup="isolated", engine="mjx"))) is type(theirs)
+    moved = ours.replace(body_mass=ours.body_mass * 2.0)
+    np.testing.assert_array_equal(np.asarray(moved.body_inertia), np.asarray(ours.body_inertia))

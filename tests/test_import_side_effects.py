@@ -67,3 +67,33 @@ def test_the_check_sees_a_change():
     out = json.loads(p.stdout.strip().splitlines()[-1])
     assert ["X_MJXLEG", "1"] in out["lazy"]["env"]
     assert any(k == "jax_compilation_cache_dir" for k, _ in out["lazy"]["jax"])
+
+
+LAZY_MJX = r"""
+import sys
+import mjxleg.studies, mjxleg.cli, mjxleg.calibration, mjxleg.rigs.legform, mjxleg.bench, mjxleg.sweeps.runner
+from mjxleg import rollout
+sc = mjxleg.Scenario(setup="isolated")
+m = rollout.base_model(sc.model(), sc)
+print(type(m).__name__, "mujoco.mjx" in sys.modules)
+"""
+
+
+def test_the_default_engine_never_imports_mjx():
+    """``mujoco.mjx`` (0.8 s to import) is imported only where it is used (``mjxleg.rollout.engine``): not by
+    importing the package, its studies, calibration and legform modules, nor by the default engine's model."""
+    p = subprocess.run([sys.executable, "-c", LAZY_MJX], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.split() == ["ModelArrays", "False"]
+
+
+def test_an_entry_point_keeps_the_mjx_notice_off_stdout():
+    """In an entry point's process the notice ``mujoco.mjx`` prints on stdout (its warp backend absent) never
+    reaches the command's output, however late mjx is first imported."""
+    code = ("from mjxleg.entry import setup_process\nfrom mjxleg.rollout.engine import import_mjx\n"
+            "setup_process()\nmjx = import_mjx()\n"
+            "print('only this', hasattr(mjx, 'put_model'))")
+    env = dict(os.environ, MJXLEG_CACHE_DIR="off")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, env=env)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout == "only this True\n"

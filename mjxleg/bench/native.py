@@ -106,9 +106,7 @@ def native_models(sc, sensors: bool = False):
         m.jnt_stiffness[m.dof_jntid[dof]] = float(C.ANKLE_STIFFNESS)
         m.dof_damping[dof] = float(C.ANKLE_DAMPING)
     # the initial state of our rollout: settled knee, limb at the impact speed, front-end at the gap
-    from mujoco import mjx
-
-    m0 = mjx.put_model(lm.mj, impl="jax")
+    m0 = rollout.base_model(lm, sc)
     c0 = jax.jit(lambda p: rollout.initial_carry(lm, sc, rollout.variant_model(lm, m0, p), p))(base)
     m.body_pos[lm.mj.body("vehicle").id, 0] = float(c0.fs.veh_x)
     d = mujoco.MjData(m)

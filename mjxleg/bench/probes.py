@@ -46,14 +46,13 @@ def gradients(sc, batch: int = GRAD_BATCH) -> dict:
     ``grad_methods_max_relerr`` the largest relative difference between their gradients."""
     import jax
     import jax.numpy as jnp
-    from mujoco import mjx
 
     from mjxleg import rollout
     from mjxleg.calibration import mse_rel
     from mjxleg.rollout import tracecache
 
     lm = sc.model()
-    m0 = mjx.put_model(lm.mj, impl="jax")
+    m0 = rollout.base_model(lm, sc)
     keys = ("femur_mid_moment", "tibia_up_moment", "acl_elongation", "pcl_elongation")
     base = variant_params(sc, 1)
     base = jax.tree_util.tree_map(lambda x: x[0], base)

@@ -30,7 +30,6 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 import pandas as pd
-from mujoco import mjx
 
 from mjxleg import rollout
 from mjxleg.calibration.resolve import (
@@ -181,7 +180,7 @@ def _apply_free(base: P.Params, free: tuple, x, transform, width=None) -> P.Para
 def _build_update(scenario: Scenario, free: tuple, nstart: int, ref_keys: tuple, names: tuple, loss, optimizer,
                   batch, gauss_newton, transform=None, multi=False):
     lm = scenario.model()
-    m0 = mjx.put_model(lm.mj, impl="jax")
+    m0 = rollout.base_model(lm, scenario)
 
     def run_case(x, b, width):
         return rollout.run_one(lm, scenario, m0, _apply_free(b, free, x, transform, width))[0]

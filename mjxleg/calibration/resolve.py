@@ -10,7 +10,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pandas as pd
-from mujoco import mjx
 
 from mjxleg import rollout
 from mjxleg.errors import ParamError
@@ -46,7 +45,7 @@ def _from_z(z, lo, hi):
 def metric_keys(scenario: Scenario) -> tuple:
     """The SI metric names ``rollout.finalize`` returns for ``scenario`` (from an abstract trace)."""
     lm = scenario.model()
-    m0 = mjx.put_model(lm.mj, impl="jax")
+    m0 = rollout.base_model(lm, scenario)
     p = P.default_params(scenario.frontend, scenario.param_set)
     shapes = jax.eval_shape(lambda pp: rollout.run_one(lm, scenario, m0, pp)[0], p)
     return tuple(shapes)

@@ -116,6 +116,25 @@ class Tree:
 _TREES: dict[int, Tree] = {}
 
 
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class ModelArrays:
+    """The traced part of the model for this engine (see the module docstring): ``body_mass`` (nbody,) and
+    ``body_inertia`` (nbody, 3), as ``mjx.put_model`` converts them (jax's default float dtype), with
+    ``mjx.Model``'s ``replace``.  The default engine carries this instead of an ``mjx.Model``, so it never
+    imports ``mujoco.mjx``."""
+
+    body_mass: Any
+    body_inertia: Any
+
+    @classmethod
+    def of(cls, mj: mujoco.MjModel) -> "ModelArrays":
+        return cls(jnp.asarray(mj.body_mass), jnp.asarray(mj.body_inertia))
+
+    def replace(self, **changes) -> "ModelArrays":
+        return dataclasses.replace(self, **changes)
+
+
 def tree_of(mj: mujoco.MjModel) -> Tree:
     """The :class:`Tree` of ``mj`` (cached per model object).
 

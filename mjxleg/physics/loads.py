@@ -7,13 +7,12 @@ The same ``custom_forces`` runs inside the JAX rollout and beside MuJoCo C in th
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
-from mujoco import mjx
 
 from mjxleg import constants as C
 from mjxleg.injury import metrics as M
@@ -23,6 +22,9 @@ from mjxleg.model.scenario import Scenario
 from mjxleg.physics import forces as F
 from mjxleg.physics import fracture as fracture_lib
 from mjxleg.physics.knee import _condyle_pairs, _qadr, knee_soft_tissue
+
+if TYPE_CHECKING:
+    from mujoco import mjx
 
 
 class Kin(NamedTuple):

@@ -43,14 +43,13 @@ from __future__ import annotations
 import dataclasses
 import functools
 import types
-from typing import Any, NamedTuple, Sequence
+from typing import TYPE_CHECKING, Any, NamedTuple, Sequence
 
 import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
 import pandas as pd
-from mujoco import mjx
 
 from mjxleg import constants as C
 from mjxleg.errors import ParamError
@@ -60,7 +59,11 @@ from mjxleg.model import params as P
 from mjxleg.physics import forces as F
 from mjxleg.physics.loads import Kin, _accumulate, _frontend_geometry, _points, kin_from_mjx
 from mjxleg.rollout import loop, reference
+from mjxleg.rollout.engine import import_mjx
 from mjxleg.rollout.step import mjx_step
+
+if TYPE_CHECKING:
+    from mujoco import mjx
 
 FEMUR_LENGTH = float(C.LEGFORM_FEMUR_LENGTH)
 TIBIA_LENGTH = float(C.LEGFORM_TIBIA_LENGTH)
@@ -267,6 +270,7 @@ def accelerometer(lf: Legform, k: Kin):
 def initial_state(lf: Legform, m: mjx.Model, p: P.Params, knee_height, fe_radius, nstep: int) -> Carry:
     """t = 0: the legform upright, knee centre at ``knee_height``, moving at ``-p.speed`` in x, its flesh
     ``INITIAL_GAP`` from the nearest front-end part (the front-end at ``Carry.veh_x``)."""
+    mjx = import_mjx()
     d = mjx.make_data(m)
     dtype = d.qpos.dtype
     d = d.replace(qpos=d.qpos.at[2].set(jnp.asarray(knee_height, dtype)), qvel=d.qvel.at[0].set(-p.speed))
@@ -324,7 +328,7 @@ def rig(timestep: float, nstep: int, fe_radius: tuple, record: bool = False) -> 
     were made with: the ``vmap`` inside the ``scan`` changes them in float32 rounding (measured: 1.3e-6
     relative in the CFC 180 peak acceleration of a batch of two)."""
     lf = build(timestep)
-    m = mjx.put_model(lf.mj, impl="jax")
+    m = import_mjx().put_model(lf.mj, impl="jax")
     r = np.asarray(fe_radius)
 
     def prepare(x):

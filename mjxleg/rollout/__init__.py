@@ -11,6 +11,7 @@ from mjxleg.rollout.batch import compiled_rollout, run_batch
 from mjxleg.rollout.step import (
     SOFT_PEAK_TEMPERATURE,
     Carry,
+    base_model,
     finalize,
     initial_carry,
     kinematics,
@@ -22,6 +23,6 @@ from mjxleg.rollout.step import (
     variant_model,
 )
 
-__all__ = ["SOFT_PEAK_TEMPERATURE", "Carry", "compiled_rollout", "finalize", "initial_carry",
+__all__ = ["SOFT_PEAK_TEMPERATURE", "Carry", "base_model", "compiled_rollout", "finalize", "initial_carry",
            "kinematics", "make_step", "mjx_step", "next_force_state", "physics_step", "run_batch", "run_one",
            "variant_model"]

@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import functools
 
-from mujoco import mjx
-
 from mjxleg.model.build import LegModel
 from mjxleg.model.params import Params
 from mjxleg.model.scenario import Scenario
@@ -14,7 +12,7 @@ from mjxleg.rollout import loop
 from mjxleg.rollout.step import rig
 
 
-def run_batch(lm: LegModel, sc: Scenario, m0: mjx.Model, pb: Params, checkpoint: bool = False):
+def run_batch(lm: LegModel, sc: Scenario, m0, pb: Params, checkpoint: bool = False):
     """Rollout of a batch (leading axis of every ``pb`` leaf): ``scan`` over time of the ``vmap``-ed step
     (``loop.run_batch``).
 
@@ -32,7 +30,7 @@ def compiled_rollout(sc: Scenario):
     ``.lower(p).compile()``-d, as a ``jax.jit``; a second process loads the traced program instead of tracing
     it again."""
     lm = sc.model()
-    return loop.compiled(rig(lm, sc, mjx.put_model(lm.mj, impl="jax")))
+    return loop.compiled(rig(lm, sc))
 
 
 __all__ = ["compiled_rollout", "run_batch"]

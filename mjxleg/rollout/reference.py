@@ -13,7 +13,6 @@ import copy
 import jax
 import mujoco
 import numpy as np
-from mujoco import mjx
 
 from mjxleg.model.build import buttock_inertia
 from mjxleg.model.params import Params
@@ -82,7 +81,7 @@ def simulate_c(sc: Scenario, p: Params, nstep: int | None = None):
                     lig_force=np.asarray(aux["lig_force"]), ten_length=d_.ten_length[lm.lig_tendon].copy(),
                     lig_length=np.asarray(aux["lig_length"]))
 
-    return run_c(step.rig(lm, sc, mjx.put_model(lm.mj, impl="jax")), p, mj, d, lambda c: (c.d.qpos, c.d.qvel, c.fs),
+    return run_c(step.rig(lm, sc), p, mj, d, lambda c: (c.d.qpos, c.d.qvel, c.fs),
                  lambda k, fs: loads.custom_forces(lm, sc, p, k, fs),
                  lambda fs, aux, t0: step.next_force_state(sc, p, fs, aux, t0), record,
                  sc.nstep if nstep is None else nstep)

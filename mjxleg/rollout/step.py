@@ -17,12 +17,11 @@ The same ``custom_forces`` function is used by the MuJoCo C reference in the tes
 from __future__ import annotations
 
 import functools
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
-from mujoco import mjx
 
 from mjxleg import constants as C
 from mjxleg.injury import metrics as M
@@ -35,6 +34,10 @@ from mjxleg.physics import fracture as fracture_lib
 from mjxleg.physics.knee import _qadr, settle_knee
 from mjxleg.physics.loads import ForceState, Kin, _points, custom_forces, frontend_penetration, kin_from_mjx
 from mjxleg.rollout import loop
+from mjxleg.rollout.engine import import_mjx
+
+if TYPE_CHECKING:
+    from mujoco import mjx
 
 SOFT_PEAK_TEMPERATURE = {k: float(v) for k, v in C.SOFT_PEAK_TEMPERATURE.items()}
 
@@ -43,8 +46,16 @@ SOFT_PEAK_TEMPERATURE = {k: float(v) for k, v in C.SOFT_PEAK_TEMPERATURE.items()
 # ----------------------------------------------------------------------------------------------
 # Model per variant, initial state
 # ----------------------------------------------------------------------------------------------
-def variant_model(lm: LegModel, m: mjx.Model, p: Params) -> mjx.Model:
-    """The MJX model with the buttock mass of ``p`` (0 kg is fine at run time)."""
+def base_model(lm: LegModel, sc: Scenario):
+    """The model arrays the steps of ``sc.engine`` read: ``dynamics.ModelArrays`` of ``lm.mj`` for the default
+    ``"tree"`` (no ``mujoco.mjx`` import), ``mjx.put_model(lm.mj)`` for ``"mjx"``."""
+    if sc.engine == "tree":
+        return dynamics.ModelArrays.of(lm.mj)
+    return import_mjx().put_model(lm.mj, impl="jax")
+
+
+def variant_model(lm: LegModel, m, p: Params):
+    """The model arrays ``m`` (:func:`base_model`) with the buttock mass of ``p`` (0 kg is fine at run time)."""
     b = lm.buttock_body
     if b < 0:  # the full body has no buttock mass
         return m
@@ -80,9 +91,10 @@ def _impact_point(lm: LegModel, p: Params):
     return body, jnp.stack([0.0 * local_z, 0.0 * local_z, local_z])
 
 
-def initial_carry(lm: LegModel, sc: Scenario, m: mjx.Model, p: Params) -> Carry:
+def initial_carry(lm: LegModel, sc: Scenario, m, p: Params) -> Carry:
     """State at t = 0: knee settled, leg (isolated) or vehicle (standing) at ``p.speed``."""
     tree = dynamics.tree_of(lm.mj) if sc.engine == "tree" else None
+    mjx = None if tree is not None else import_mjx()
     d = dynamics.initial_state(tree, m.body_mass.dtype) if tree is not None else mjx.make_data(m)
     q_knee = settle_knee(lm, p).astype(d.qpos.dtype)
     # every leg has the same knee equilibrium (the right leg's joint axes are mirrored, model._limb_xml)
@@ -146,7 +158,7 @@ def next_force_state(sc: Scenario, p: Params, fs: ForceState, aux: dict, t0) -> 
     return ForceState(veh_x, veh_v, aux["fe_pen_max"], aux["lig_peak_strain"], frac)
 
 
-def kinematics(lm: LegModel, tree: dynamics.Tree, m: mjx.Model, d: dynamics.State):
+def kinematics(lm: LegModel, tree: dynamics.Tree, m: dynamics.ModelArrays, d: dynamics.State):
     """``Kin`` at the state ``d`` with the fast engine, and its stage-1 quantities for the step."""
     out, s1 = dynamics.forward(tree, d.q, d.v, m.body_mass, m.body_inertia)
     return Kin(out["qpos"], s1.qvel, out["xpos"], out["xmat"], out["xipos"], out["cvel"], out["subtree_com"]), s1
@@ -162,6 +174,7 @@ def mjx_step(m: mjx.Model, d: mjx.Data, forces):
     Returns:
       (d at t + dt, aux, ``Kin`` at t).
     """
+    mjx = import_mjx()
     d = mjx.fwd_position(m, d)
     d = mjx.fwd_velocity(m, d)
     k = kin_from_mjx(d)
@@ -173,7 +186,7 @@ def mjx_step(m: mjx.Model, d: mjx.Data, forces):
     return mjx.euler(m, d), aux, k
 
 
-def physics_step(lm: LegModel, sc: Scenario, m: mjx.Model, p: Params, d, fs: ForceState):
+def physics_step(lm: LegModel, sc: Scenario, m, p: Params, d, fs: ForceState):
     """Advance ``d`` by one step with the custom forces; returns (d_new, fs_new, aux, kin_at_t).
 
     ``d`` is a ``dynamics.State`` (engine ``"tree"``) or an ``mjx.Data`` (engine ``"mjx"``).
@@ -189,7 +202,7 @@ def physics_step(lm: LegModel, sc: Scenario, m: mjx.Model, p: Params, d, fs: For
     return d, next_force_state(sc, p, fs, aux, t0), aux, k
 
 
-def make_step(lm: LegModel, sc: Scenario, m: mjx.Model, p: Params):
+def make_step(lm: LegModel, sc: Scenario, m, p: Params):
     """One integration step ``carry -> (carry, channels)``; channels are those at time t."""
     dt = sc.timestep
     body_imp, local_imp = _impact_point(lm, p)
@@ -291,9 +304,11 @@ def finalize(lm: LegModel, c: Carry, dt: float) -> dict:
     return out
 
 
-def rig(lm: LegModel, sc: Scenario, m0: mjx.Model) -> loop.Rig:
+def rig(lm: LegModel, sc: Scenario, m0=None) -> loop.Rig:
     """The human limb's rollout as a ``loop.Rig`` of its ``Params`` (one variant: ``variant_model``,
-    ``initial_carry``, ``make_step``, ``finalize``), named ``"rollout"``."""
+    ``initial_carry``, ``make_step``, ``finalize``), named ``"rollout"``; ``m0`` the model arrays, by default
+    :func:`base_model`."""
+    m0 = base_model(lm, sc) if m0 is None else m0
     return loop.Rig(name="rollout",
                     prepare=lambda p: (variant_model(lm, m0, p), p),
                     init=lambda ctx: initial_carry(lm, sc, *ctx),
@@ -302,7 +317,7 @@ def rig(lm: LegModel, sc: Scenario, m0: mjx.Model) -> loop.Rig:
                     nrec=sc.nrec, record_every=sc.record_every, key=f"{sc!r}\n{lm.xml}")
 
 
-def run_one(lm: LegModel, sc: Scenario, m0: mjx.Model, p: Params, checkpoint: bool = False):
+def run_one(lm: LegModel, sc: Scenario, m0, p: Params, checkpoint: bool = False):
     """Full rollout of one variant: (metrics dict, records dict) (``loop.run_one`` of ``rig``).
 
     ``checkpoint=True`` rematerialises each step under reverse-mode differentiation, which
