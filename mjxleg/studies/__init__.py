@@ -9,8 +9,10 @@ can picture (:func:`render_variant`).
 
 from __future__ import annotations
 
+import importlib
+from collections.abc import Iterator, Mapping
 from pathlib import Path
-from types import MappingProxyType, ModuleType
+from types import ModuleType
 from typing import Sequence
 
 import numpy as np
@@ -18,11 +20,29 @@ import numpy as np
 from mjxleg.errors import ParamError
 from mjxleg.model import params as P
 from mjxleg.model.scenario import Scenario
-from mjxleg.studies import bumper_height, bunketorp1983, buttock_mass, kajzer, knee_criteria, quickstart, seed004_fit
 from mjxleg.viz import render
 
-STUDIES: MappingProxyType[str, ModuleType] = MappingProxyType({m.__name__.rsplit(".", 1)[1]: m for m in (
-    quickstart, buttock_mass, kajzer, bunketorp1983, knee_criteria, bumper_height, seed004_fit)})
+STUDY_NAMES = ("quickstart", "buttock_mass", "kajzer", "bunketorp1983", "knee_criteria", "bumper_height",
+               "seed004_fit")
+
+
+class _Studies(Mapping):
+    """Study name -> its module (``mjxleg.studies.<name>``), imported when it is first looked up: a run imports
+    its own study only (the fits' modules import scipy.optimize and optax, 0.8 s of a warm quickstart)."""
+
+    def __getitem__(self, name: str) -> ModuleType:
+        if name not in STUDY_NAMES:
+            raise KeyError(name)
+        return importlib.import_module(f"{__name__}.{name}")
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(STUDY_NAMES)
+
+    def __len__(self) -> int:
+        return len(STUDY_NAMES)
+
+
+STUDIES: Mapping[str, ModuleType] = _Studies()
 
 
 def describe() -> dict[str, str]:
