@@ -91,5 +91,6 @@ def _plot(df: pd.DataFrame, ref: pd.DataFrame, path: Path) -> None:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
     fig.suptitle("Isolated limb, Shape 1 front-end, 40 km/h: mjxleg vs seed 004 Table A1")
-    fig.tight_layout()
+    # fixed margins for this 15 x 4.5 in layout: tight_layout() drew the figure once more (0.3-0.5 s here)
+    fig.subplots_adjust(left=0.04, right=0.99, bottom=0.11, top=0.88, wspace=0.16)
     fig.savefig(path, dpi=110)
