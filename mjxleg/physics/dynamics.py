@@ -626,7 +626,8 @@ def acceleration(tree: Tree, s: Stage1, qfrc_applied, xfrc_applied):
         # Measured 2026-12-17 (older fusion emitters, docs/performance.md): the dense Cholesky `solve` below runs as
         # fast in the batched rollout (266-295 against 250-297 sims/s, bench layout) with a 3x smaller program
         # (24,500 against 71,900 HLO instructions; its executable loads in 0.7-1.0 s against 2.7-3.5 s). Switching
-        # moves float32 rounding (2e-5 relative on the metrics), so it waits for the seed-004 refit.
+        # moves float32 rounding (2e-5 relative on the metrics; the seed-004 fit's winning start then ends at 0.7956,
+        # not the recorded 0.7986), so it waits for the seed-004 refit.
         return solve_tree(tree, f, s.cdof, rhs)
     # single or differentiated calls: the dense matrix and a Cholesky solve, whose gradient graph is small
     return solve(mass_matrix(tree, f, s.cdof, dtype), rhs)
