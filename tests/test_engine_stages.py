@@ -9,15 +9,15 @@ or displacement, every dof moving, random ``qfrc_applied`` and ``xfrc_applied``.
 - ``com_pos`` / ``com_vel``: ``cinert``, ``cdof``, ``cvel``, ``cdof_dot``;
 - composite inertia ``crb`` and the mass matrix (``mj_fullM`` of ``d.M``);
 - the factorisation, through what it is for: ``M^-1 b`` for three vectors ``b`` against ``mj_solveM``
-  (the engine's tree ``L'DL`` lives inside ``solve_tree`` and is never formed as ``qLD``);
+  (the engine's dense Cholesky is never formed as MuJoCo's tree ``qLD``);
 - the bias forces ``qfrc_bias`` and the passive forces ``qfrc_passive``;
 - ``qacc`` with the applied forces (``smooth_force`` solved with the mass matrix, as ``dynamics.acceleration``);
 - one ``mj_step`` (Euler, as every model here): ``qpos`` and ``qvel`` after it.
 
 Every set-up (isolated limb, standing limb, full body, Kajzer rig, EEVC legform) runs both paths of
 the engine: ``dense`` (unfenced: dense mass matrix and Cholesky, as ``simulate()``) and ``tree``
-(inside ``dynamics.fence`` on a traced predicate, as the batched rollout: per-body barriers and the
-unrolled tree-sparse ``solve_tree``).  Each (set-up, path) is one jitted function returning every
+(inside ``dynamics.fence`` on a traced predicate, ``vmap``-ed, as the batched rollout: per-body
+barriers and one Cholesky solve per lane).  Each (set-up, path) is one jitted function returning every
 stage.
 
 The engine runs in float32 (its production dtype); the state is rounded to float32 first and MuJoCo C
@@ -119,10 +119,9 @@ def _engine(mj: mujoco.MjModel, path: str):
 
     The ``tree`` path runs as the batched rollout does: ``vmap``-ed over ``LANES`` copies of the state (given
     as (LANES, ...) arrays, so that XLA cannot fold them into one), inside ``dynamics.fence``, each lane one
-    ``solve_tree`` of one right-hand side: the three ``b``, then ``dynamics.smooth_force``, whose solve is
-    ``qacc`` (``dynamics.acceleration``).  Unbatched, the unrolled factorisation of the full body took 5-6 min
-    and ~20 GB to compile.  The ``dense`` path runs unbatched, as ``simulate()``, one Cholesky solve of the
-    four columns."""
+    Cholesky solve (``dynamics.solve``) of one right-hand side: the three ``b``, then
+    ``dynamics.smooth_force``, whose solve is ``qacc`` (``dynamics.acceleration``).  The ``dense`` path runs
+    unbatched, as ``simulate()``, one Cholesky solve of the four columns."""
     tree = dynamics.tree_of(mj)
     mass, inertia = jnp.asarray(mj.body_mass, jnp.float32), jnp.asarray(mj.body_inertia, jnp.float32)
 
@@ -138,7 +137,7 @@ def _engine(mj: mujoco.MjModel, path: str):
             bias = -dynamics.applied_minus_bias(tree, s, zero_q, zero_x)
             passive = dynamics.add_passive(tree, s, zero_q, jnp.float32)
             rhs = b + w * dynamics.smooth_force(tree, s, qfrc, xfrc)       # (nv,) a lane, (LANES, nv) dense
-            x = dynamics.solve_tree(tree, f, s.cdof, rhs) if path == "tree" else dynamics.solve(M, rhs.T).T
+            x = dynamics.solve(M, rhs) if path == "tree" else dynamics.solve(M, rhs.T).T
         return dict(xpos=out["xpos"], xmat=out["xmat"], xipos=out["xipos"], subtree_com=out["subtree_com"],
                     cinert=s.cinert, cdof=s.cdof, cvel=s.cvel, cdof_dot=s.cdof_dot, crb=jnp.stack(crb), M=M,
                     qfrc_bias=bias, qfrc_passive=passive, x=x), s
@@ -176,14 +175,10 @@ def _case(setup: str, path: str):
     return out, ref, dict(qpos=qpos.astype(float), qvel=qvel.astype(float), timestep=float(mj.opt.timestep))
 
 
-# The fenced (batched) programs of the human models take up to ~1 min each to compile (the full body's 62 s
-# alone, 2.8 GB peak), the dense ones and the legform's fenced one 2-19 s (measured with an empty cache).  The
-# fast tier, which compiles everything afresh in its own cache, runs every dense case and the legform's fenced
-# one; the fenced human cases run in the slow tier (pytest -m slow).  The fast tier's sweep test
-# (tests/test_sweep.py) runs the fenced path of the isolated limb against simulate()'s dense one.
-SLOW_CASES = {("isolated", "tree"), ("standing", "tree"), ("full_body", "tree"), ("kajzer", "tree")}
-CASES = pytest.mark.parametrize("setup,path", [pytest.param(s, p, marks=pytest.mark.slow) if (s, p) in SLOW_CASES
-                                               else (s, p) for s in SETUPS for p in PATHS])
+# Every case runs in the fast tier: with the dense solve the fenced (batched) programs compile in 1-8 s each
+# (the full body's 7.6 s; 31 s for the whole file with an empty cache, measured 2026-12-17).  The unrolled
+# tree L'DL they carried before took up to ~1 min each and ran in the slow tier.
+CASES = pytest.mark.parametrize("setup,path", [(s, p) for s in SETUPS for p in PATHS])
 
 
 def _check(name, err, tol, setup, path, scale=None):
@@ -241,7 +236,7 @@ def test_mass_matrix(setup, path):
 
 @CASES
 def test_factorisation_solve(setup, path):
-    """``M^-1 b`` (``solve_tree`` on the tree path, Cholesky on the dense one) against ``mj_solveM``."""
+    """``M^-1 b`` (Cholesky, batched over lanes on the tree path) against ``mj_solveM``."""
     out, ref, _ = _case(setup, path)
     err, scale = _rel(out["solve"], ref["solve"], np.sqrt(np.diagonal(ref["M"])))
     _check("M^-1 b", err, SOLVE_RTOL, setup, path, scale)

@@ -8,7 +8,8 @@ and MuJoCo C's ``mj_step1``/``mj_step2``:
 
 - kinematics (``xpos``, ``xquat``, ``xmat``, ``xipos``, ``ximat``, joint anchors and axes),
 - ``com_pos`` (``subtree_com``, ``cinert``, ``cdof``) and ``com_vel`` (``cvel``, ``cdof_dot``),
-- the composite-rigid-body mass matrix, MuJoCo's tree-sparse ``L'DL`` factorisation and solve,
+- the composite-rigid-body mass matrix and its solve (dense Cholesky; MuJoCo's is a tree-sparse
+  ``L'DL``, the same to rounding),
 - the recursive Newton-Euler bias forces (gravity, Coriolis, centrifugal), joint springs and
   dampers, and ``xfrc_applied`` mapped through the body Jacobians,
 - the semi-implicit Euler step (quaternions integrated on the manifold).
@@ -19,8 +20,7 @@ reductions and batched 3x3 products) runs at ~150 us per variant-step on XLA:CPU
 unrolled in Python over the static structure with each body's frame as per-variant scalars,
 per-body and per-dof quantities are small arrays written out component by component (no small
 reductions, gathers or scatters), constant zeros of the model (joint offsets, unit axes,
-identity frames) are skipped, and in the batched forward rollout MuJoCo's tree ``L'DL`` is
-unrolled into scalars too, so under ``vmap`` XLA sees elementwise loops over the batch.  The
+identity frames) are skipped, so under ``vmap`` XLA sees elementwise loops over the batch.  The
 result is the same physics to float rounding (tests/test_dynamics.py checks it against MJX,
 tests/test_mujoco_c.py the whole rollout against MuJoCo C) and is differentiable with
 ``jax.grad``/``jax.jacfwd`` like any JAX code.
@@ -616,81 +616,26 @@ def acceleration(tree: Tree, s: Stage1, qfrc_applied, xfrc_applied):
     ``fwd_acceleration`` (:func:`smooth_force` solved with the mass matrix).
 
     The stages (:func:`composite_inertia`, :func:`dof_inertia`, :func:`mass_matrix`,
-    :func:`applied_minus_bias`, :func:`add_passive` (the two in :func:`smooth_force`), :func:`solve_tree` /
-    :func:`solve`) are separate functions so that tests/test_engine_stages.py compares each against MuJoCo C."""
+    :func:`applied_minus_bias`, :func:`add_passive` (the two in :func:`smooth_force`), :func:`solve`) are separate
+    functions so that tests/test_engine_stages.py compares each against MuJoCo C."""
     dtype = qfrc_applied.dtype
     # composite inertias, then the mass matrix M[i, j] = cdof_j . (crb_body(i) cdof_i) on the dof tree
     f = dof_inertia(tree, s, composite_inertia(tree, s))
     rhs = smooth_force(tree, s, qfrc_applied, xfrc_applied)
-    if _FENCE:  # the batched forward rollout: the unrolled tree L'DL
-        # Measured 2026-12-17 (older fusion emitters, docs/performance.md): the dense Cholesky `solve` below runs as
-        # fast in the batched rollout (266-295 against 250-297 sims/s, bench layout) with a 3x smaller program
-        # (24,500 against 71,900 HLO instructions; its executable loads in 0.7-1.0 s against 2.7-3.5 s). Switching
-        # moves float32 rounding (2e-5 relative on the metrics; the seed-004 fit's winning start then ends at 0.7956,
-        # not the recorded 0.7986), so it waits for the seed-004 refit.
-        return solve_tree(tree, f, s.cdof, rhs)
-    # single or differentiated calls: the dense matrix and a Cholesky solve, whose gradient graph is small
     return solve(mass_matrix(tree, f, s.cdof, dtype), rhs)
 
 
-def solve_tree(tree: Tree, f, cdof, rhs):
-    """``M^-1 rhs`` with ``M[i, j] = cdof_j . f_i`` (+ armature) for ``j`` an ancestor of dof ``i``,
-    by MuJoCo's tree-sparse ``L'DL`` (``mj_factorI``, ``mj_solveLD``), unrolled into per-variant
-    scalars: under ``vmap`` every operation is one fused elementwise loop over the batch.
-
-    It is a ``lax.custom_linear_solve``: derivatives never go through the unrolled
-    factorisation (whose reverse-mode graph XLA compiles slowly and with a lot of memory); the
-    cotangent is one more solve with the same (symmetric) matrix, and the derivative with respect
-    to ``M`` comes from the matrix-vector product."""
-    nv = tree.nv
-    fs = [[f[i, a] for a in range(6)] for i in range(nv)]
-    cs = [[cdof[i, a] for a in range(6)] for i in range(nv)]
-    anc = [_dof_ancestors(tree, i) for i in range(nv)]
-    M0 = {}
-    for i in range(nv):
-        for j in [i] + anc[i]:
-            M0[i, j] = sum(fs[i][a] * cs[j][a] for a in range(6))
-        if tree.dof_armature[i]:
-            M0[i, i] = M0[i, i] + tree.dof_armature[i]
-
-    def matvec(x):
-        out = [0.0] * nv
-        for i in range(nv):
-            out[i] = out[i] + M0[i, i] * x[i]
-            for j in anc[i]:
-                out[i] = out[i] + M0[i, j] * x[j]
-                out[j] = out[j] + M0[i, j] * x[i]
-        return jnp.stack(out)
-
-    def solve(_matvec, b):
-        M = dict(M0)
-        for k in range(nv - 1, -1, -1):
-            inv_d = 1.0 / M[k, k]
-            for i in anc[k]:
-                s = M[k, i] * inv_d
-                for jj in [i] + anc[i]:
-                    M[i, jj] = M[i, jj] - s * M[k, jj]
-                M[k, i] = s
-        x = [b[i] for i in range(nv)]
-        for k in range(nv - 1, -1, -1):
-            for i in anc[k]:
-                x[i] = x[i] - M[k, i] * x[k]
-        x = [xi / M[k, k] for k, xi in enumerate(x)]
-        for k in range(nv):
-            for i in anc[k]:
-                x[k] = x[k] - M[k, i] * x[i]
-        return jnp.stack(x)
-
-    return jax.lax.custom_linear_solve(matvec, rhs, solve, symmetric=True)
-
-
 def solve(M, b):
-    """``M^-1 b`` for the symmetric positive definite mass matrix (Cholesky, LAPACK on CPU).
+    """``M^-1 b`` for the symmetric positive definite mass matrix (dense Cholesky, LAPACK on CPU).
 
-    Used outside the batched forward rollout (single variants, ``jax.grad``): MuJoCo factorises
-    ``M = L'DL`` over the dof tree and the solution is the same to rounding.  A dense ``L'DL`` with
-    array row updates was 15 us per variant-step inside the rollout (XLA:CPU copied the batched
-    (nv, nv) array for each update); :func:`solve_tree` is the fast batched path."""
+    MuJoCo factorises ``M = L'DL`` over the dof tree (``mj_factorI``); the solution is the same to
+    rounding (tests/test_engine_stages.py, against ``mj_solveM``).  Measured 2026-12-17 in the batched
+    rollout (docs/performance.md): as fast as the tree ``L'DL`` unrolled into per-variant scalars (266-295
+    against 250-297 sims/s, bench layout), and its program is a third of the size (24,500 against 71,900
+    HLO instructions: XLA:CPU copied each unknown's chain of the unrolled back-substitution into every
+    fusion that read it), so the compiled rollout loads in 0.7-1.0 s instead of 2.7-3.5 s.  A dense
+    ``L'DL`` with array row updates was 15 us per variant-step (XLA:CPU copied the batched (nv, nv)
+    array for each update)."""
     return jax.scipy.linalg.cho_solve(jax.scipy.linalg.cho_factor(M, lower=True), b)
 
 
