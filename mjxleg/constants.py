@@ -634,9 +634,9 @@ LEGFORM_CONTACT_BLEND = _c(
 BUMPER_STUDY_HALF_UPPER_BODY_MASS = _c(
     28.0, "kg", "study brief: the isolated limb with 'about 28 kg (half the upper body) at the femoral head'")
 BUMPER_STUDY_CALIBRATED_BUTTOCK_MASS = _c(
-    0.247, "kg", "the gradient-calibrated buttock mass of `mjxleg run buttock_mass` for Shape 1 on the default "
-    "parameter set seed004_fullbody (its optimal_mass.csv, gradient_optimal_kg: 0.247 kg, Shape 1, cn50m, at git "
-    "9f3c41c; 0.289 kg before that refit, 12.8 kg on the assumed set)")
+    0.160, "kg", "the gradient-calibrated buttock mass of `mjxleg run buttock_mass` for Shape 1 on the default "
+    "parameter set seed004_fullbody (its optimal_mass.csv, gradient_optimal_kg: 0.160 kg, Shape 1, cn50m, at git "
+    "eca7abf; 0.247 and 0.289 kg on the two fits before, 12.8 kg on the assumed set)")
 BUMPER_STUDY_RIGID_BONE_SCALE = _c(
     20.0, "1", "definition: 'rigid bones' = bone bending stiffness x 20, the stiffest of 10, 15, 20, 30, 100 that "
     "stays finite at the default timestep (1e-4 s) in a 40 km/h isolated-limb impact (30 and 100 went NaN)")
