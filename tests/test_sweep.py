@@ -1,8 +1,8 @@
 """``sweep`` against a Python loop over ``simulate``; no recompilation between chunks.
 
-The sweep runs batches of 32 on the fenced, batched path (``loop.run_batch``: tree-sparse solve);
-``simulate`` runs a batch of one unbatched (``loop.run_one``: dense Cholesky), so the first test also
-checks the two paths against each other."""
+The sweep runs batches of 32 on the fenced, batched path (``loop.run_batch``: per-body barriers, one
+Cholesky solve per variant); ``simulate`` runs a batch of one unbatched (``loop.run_one``), so the first
+test also checks the two paths against each other."""
 
 import numpy as np
 import pandas as pd
@@ -36,8 +36,7 @@ def test_sweep_equals_loop_and_does_not_recompile(short_scenario, grid, programs
     np.testing.assert_allclose(df["butt_mass_kg"], grid["butt_mass"], rtol=1e-6)
 
     cols = [c for c in df.columns if c.endswith(("_Nm", "_mm", "_kN", "_g", "_deg", "_pct"))]
-    # every 4th row of both chunks through the unbatched simulate() (its dense solve against the sweep's
-    # fenced tree solve)
+    # every 4th row of both chunks through the unbatched simulate() (against the sweep's fenced, batched program)
     rows = np.arange(0, len(grid), LOOP_EVERY)
     loop = pd.DataFrame([mjxleg.simulate(sc, grid.iloc[i].to_dict()).row for i in rows])
     for col in cols:
