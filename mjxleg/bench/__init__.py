@@ -21,7 +21,8 @@ timestep, buttock mass cycling 0-7 kg over the variants) and written to ``DIR/be
   mass and ligament stiffness scale; at the batch, the fastest of reverse mode, forward mode as
   ``mjxleg.calibrate`` runs it, and forward mode through the batched rollout: ``probes.gradients``),
   ``cold_start_s``/``warm_start_s`` (``mjxleg run quickstart`` with empty and with filled persistent
-  caches: JAX's compiled executables and ``mjxleg.rollout.tracecache``'s traced programs), ``sims_per_s_1e3``
+  caches: JAX's compiled executables and ``mjxleg.rollout.tracecache``'s traced programs; the warm one the
+  median of 3 runs, each in ``warm_start_runs_s``), ``sims_per_s_1e3``
   and ``sims_per_s_1e5`` (cost growth; ``None`` when a size above ``growth_max`` was skipped),
   ``float32_vs_float64_max_relerr`` and ``dt_halving_max_relerr`` over the study's peak metrics,
   ``device_kind`` and ``versions``, and a ``profile`` of the step's most expensive XLA operations;

@@ -110,17 +110,28 @@ def gradients(sc, batch: int = GRAD_BATCH) -> dict:
 
 
 def startup(out_dir: Path) -> dict:
-    """Cold and warm wall time of ``mjxleg run quickstart`` (empty, then filled caches in one temporary folder)."""
-    res = {}
+    """Cold and warm wall time of ``mjxleg run quickstart`` (empty, then filled caches in one temporary folder).
+
+    ``cold_start_s`` is the first run; ``warm_start_s`` the median of ``REPEATS`` later runs (all in
+    ``warm_start_runs_s``), as every other timing of the bench: single warm runs here spread over
+    3.8-5.8 s within minutes (2026-12-17)."""
+    res, warm = {}, []
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, MJXLEG_CACHE_DIR=cache)
-        for key in ("cold_start_s", "warm_start_s"):
+        for i in range(1 + REPEATS):
+            tag = "cold" if i == 0 else "warm"
             t = time.perf_counter()
             p = subprocess.run([sys.executable, "-m", "mjxleg.cli", "run", "quickstart", "--out",
-                                str(out_dir / f"startup_{key[:4]}")], env=env, capture_output=True, text=True)
-            res[key] = time.perf_counter() - t
+                                str(out_dir / f"startup_{tag}")], env=env, capture_output=True, text=True)
+            dt = time.perf_counter() - t
             if p.returncode != 0:
                 raise RuntimeError(f"mjxleg run quickstart failed:\n{p.stderr[-3000:]}")
+            if i == 0:
+                res["cold_start_s"] = dt
+            else:
+                warm.append(dt)
+    res["warm_start_s"] = float(np.median(warm))
+    res["warm_start_runs_s"] = warm
     return res
 
 
