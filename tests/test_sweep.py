@@ -12,7 +12,7 @@ import mjxleg
 from mjxleg import rollout
 
 RTOL = 1e-3   # sweep row vs simulate row: float32, batched vs unbatched XLA programs sum in another order
-              # (measured: max relative difference 1.0e-4)
+              # (measured: max relative difference 5.1e-5, the unfiltered tibia acceleration)
 ATOL = 1e-3   # in each column's unit (mm, N m, kN, g, deg, %): float32 noise on near-zero values
 LOOP_EVERY = 4  # the rows compared with a loop over simulate(): 16 of the 64, 8 in each chunk
 
