@@ -15,7 +15,7 @@ or displacement, every dof moving, random ``qfrc_applied`` and ``xfrc_applied``.
 - one ``mj_step`` (Euler, as every model here): ``qpos`` and ``qvel`` after it.
 
 Every set-up (isolated limb, standing limb, full body, Kajzer rig, EEVC legform) runs both paths of
-the engine: ``dense`` (unfenced: dense mass matrix and Cholesky, as ``simulate()``) and ``tree``
+the engine: ``unbatched`` (unfenced, as ``simulate()``) and ``fenced``
 (inside ``dynamics.fence`` on a traced predicate, ``vmap``-ed, as the batched rollout: per-body
 barriers and one Cholesky solve per lane).  Each (set-up, path) is one jitted function returning every
 stage.
@@ -54,7 +54,7 @@ from mjxleg.rigs import legform
 from mjxleg.rollout import tracecache
 
 SETUPS = ("isolated", "standing", "full_body", "kajzer", "legform")
-PATHS = ("dense", "tree")
+PATHS = ("unbatched", "fenced")
 SEED = 0
 
 # Largest difference measured over the ten (set-up, path) cases in brackets: float32 rounding (the engine in
@@ -111,24 +111,24 @@ def _reference(mj: mujoco.MjModel, qpos, qvel, qfrc, xfrc, b):
     return ref
 
 
-LANES = 4   # the tree path runs batched, as the rollout: the three b and the applied forces, one lane each
+LANES = 4   # the fenced path runs batched, as the rollout: the three b and the applied forces, one lane each
 
 
 def _engine(mj: mujoco.MjModel, path: str):
-    """One jitted function of the state returning every stage, on the ``dense`` or ``tree`` path.
+    """One jitted function of the state returning every stage, on the ``unbatched`` or ``fenced`` path.
 
-    The ``tree`` path runs as the batched rollout does: ``vmap``-ed over ``LANES`` copies of the state (given
+    The ``fenced`` path runs as the batched rollout does: ``vmap``-ed over ``LANES`` copies of the state (given
     as (LANES, ...) arrays, so that XLA cannot fold them into one), inside ``dynamics.fence``, each lane one
     Cholesky solve (``dynamics.solve``) of one right-hand side: the three ``b``, then
-    ``dynamics.smooth_force``, whose solve is ``qacc`` (``dynamics.acceleration``).  The ``dense`` path runs
-    unbatched, as ``simulate()``, one Cholesky solve of the four columns."""
+    ``dynamics.smooth_force``, whose solve is ``qacc`` (``dynamics.acceleration``).  The ``unbatched`` path runs as
+    ``simulate()``: one Cholesky solve of the four columns."""
     tree = dynamics.tree_of(mj)
     mass, inertia = jnp.asarray(mj.body_mass, jnp.float32), jnp.asarray(mj.body_inertia, jnp.float32)
 
     def lane(pred, qpos, qvel, qfrc, xfrc, b, w):
         """Every stage at the state, and the path's solve of ``b + w * smooth_force``."""
         # the rollout's fence: a traced, always-true predicate (a constant one could be folded away)
-        with dynamics.fence(pred) if path == "tree" else contextlib.nullcontext():
+        with dynamics.fence(pred) if path == "fenced" else contextlib.nullcontext():
             out, s = dynamics.forward(tree, qpos, qvel, mass, inertia)
             crb = dynamics.composite_inertia(tree, s)
             f = dynamics.dof_inertia(tree, s, crb)
@@ -137,7 +137,7 @@ def _engine(mj: mujoco.MjModel, path: str):
             bias = -dynamics.applied_minus_bias(tree, s, zero_q, zero_x)
             passive = dynamics.add_passive(tree, s, zero_q, jnp.float32)
             rhs = b + w * dynamics.smooth_force(tree, s, qfrc, xfrc)       # (nv,) a lane, (LANES, nv) dense
-            x = dynamics.solve(M, rhs) if path == "tree" else dynamics.solve(M, rhs.T).T
+            x = dynamics.solve(M, rhs) if path == "fenced" else dynamics.solve(M, rhs.T).T
         return dict(xpos=out["xpos"], xmat=out["xmat"], xipos=out["xipos"], subtree_com=out["subtree_com"],
                     cinert=s.cinert, cdof=s.cdof, cvel=s.cvel, cdof_dot=s.cdof_dot, crb=jnp.stack(crb), M=M,
                     qfrc_bias=bias, qfrc_passive=passive, x=x), s
@@ -146,7 +146,7 @@ def _engine(mj: mujoco.MjModel, path: str):
     def stages(pred, qpos, qvel, qfrc, xfrc, rhs):
         b = jnp.concatenate([rhs, jnp.zeros((1, rhs.shape[1]), rhs.dtype)])     # (LANES, nv); the last: 0
         w = jnp.zeros(LANES, rhs.dtype).at[-1].set(1.0)                         # + smooth_force in the last
-        if path == "tree":
+        if path == "fenced":
             out, s = jax.vmap(lane, in_axes=(None, 0, 0, 0, 0, 0, 0))(pred, qpos, qvel, qfrc, xfrc, b, w)
             out = {k: v if k == "x" else v[0] for k, v in out.items()}
             s = jax.tree_util.tree_map(lambda a: a[-1], s)
@@ -168,7 +168,7 @@ def _case(setup: str, path: str):
     qpos, qvel, qfrc, xfrc, b = _state(mj, SEED)
     ref = _reference(mj, qpos, qvel, qfrc, xfrc, b)
     state = (qpos, qvel, qfrc, xfrc)
-    if path == "tree":   # LANES copies, real inputs
+    if path == "fenced":   # LANES copies, real inputs
         state = tuple(np.repeat(x[None], LANES, axis=0) for x in state)
     out = _engine(mj, path)(jnp.asarray(True), *state, ref["rhs"].astype(np.float32))
     out = {k: np.asarray(v, float) for k, v in jax.device_get(out).items()}
@@ -182,7 +182,7 @@ CASES = pytest.mark.parametrize("setup,path", [(s, p) for s in SETUPS for p in P
 
 
 def _check(name, err, tol, setup, path, scale=None):
-    print(f"{setup:9s} {path:5s} {name:12s} {err:.3g} (tol {tol:.0e})")
+    print(f"{setup:9s} {path:9s} {name:12s} {err:.3g} (tol {tol:.0e})")
     what = f" relative to the reference's scale {scale:.3g}" if scale is not None else ""
     assert err < tol, f"{setup}/{path}: {name} differs from MuJoCo C by {err:.3g}{what} (tolerance {tol:.0e})"
 
@@ -236,7 +236,7 @@ def test_mass_matrix(setup, path):
 
 @CASES
 def test_factorisation_solve(setup, path):
-    """``M^-1 b`` (Cholesky, batched over lanes on the tree path) against ``mj_solveM``."""
+    """``M^-1 b`` (Cholesky, batched over lanes on the fenced path) against ``mj_solveM``."""
     out, ref, _ = _case(setup, path)
     err, scale = _rel(out["solve"], ref["solve"], np.sqrt(np.diagonal(ref["M"])))
     _check("M^-1 b", err, SOLVE_RTOL, setup, path, scale)
