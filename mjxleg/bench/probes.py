@@ -115,24 +115,20 @@ def startup(out_dir: Path) -> dict:
     ``cold_start_s`` is the first run; ``warm_start_s`` the median of ``REPEATS`` later runs (all in
     ``warm_start_runs_s``), as every other timing of the bench: single warm runs here spread over
     3.8-5.8 s within minutes (2026-12-17)."""
-    res, warm = {}, []
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, MJXLEG_CACHE_DIR=cache)
-        for i in range(1 + REPEATS):
-            tag = "cold" if i == 0 else "warm"
+
+        def run(tag: str) -> float:
             t = time.perf_counter()
             p = subprocess.run([sys.executable, "-m", "mjxleg.cli", "run", "quickstart", "--out",
                                 str(out_dir / f"startup_{tag}")], env=env, capture_output=True, text=True)
-            dt = time.perf_counter() - t
             if p.returncode != 0:
                 raise RuntimeError(f"mjxleg run quickstart failed:\n{p.stderr[-3000:]}")
-            if i == 0:
-                res["cold_start_s"] = dt
-            else:
-                warm.append(dt)
-    res["warm_start_s"] = float(np.median(warm))
-    res["warm_start_runs_s"] = warm
-    return res
+            return time.perf_counter() - t
+
+        cold = run("cold")
+        warm = [run("warm") for _ in range(REPEATS)]
+    return dict(cold_start_s=cold, warm_start_s=float(np.median(warm)), warm_start_runs_s=warm)
 
 
 def _probe(name: str, spec: dict, env: dict | None = None) -> dict:
