@@ -11,6 +11,7 @@ it leaves the process without the interpreter's teardown (:data:`FAST_EXIT_COMMA
 from __future__ import annotations
 
 import argparse
+import gc
 import logging
 import os
 import sys
@@ -23,11 +24,20 @@ from mjxleg.errors import ParamError
 # 2-core machine: destroying the loaded XLA executables and jax's objects), and does nothing a study needs:
 # its files are closed and both caches are written before it returns.
 FAST_EXIT_COMMANDS = ("run",)
+# The cyclic garbage collector's thresholds in the ``mjxleg`` script (CPython's are 700, 10, 10).  Importing jax,
+# pandas and matplotlib and lowering a rollout leave ~10^5 objects that live as long as the process, and at
+# CPython's thresholds the collector went over them again and again: in a warm ``mjxleg run quickstart`` on this
+# 2-core machine it ran 558 times, 4 of them full collections, 0.64-0.79 s in all (timed with gc.callbacks).  At
+# these thresholds it ran 7 times, 0.15-0.26 s.  A young generation of 50,000 objects is still collected many
+# times a second in a long study, so cyclic garbage cannot pile up.
+GC_THRESHOLDS = (50_000, 20, 20)
 
 
 def console_main() -> None:
-    """The ``mjxleg`` script: :func:`main` on ``sys.argv``, then ``sys.exit`` with its code, or, after a
-    command of :data:`FAST_EXIT_COMMANDS`, ``os._exit`` with it once stdout, stderr and logging are flushed."""
+    """The ``mjxleg`` script: :func:`main` on ``sys.argv`` with the collector at :data:`GC_THRESHOLDS`, then
+    ``sys.exit`` with its code, or, after a command of :data:`FAST_EXIT_COMMANDS`, ``os._exit`` with it once
+    stdout, stderr and logging are flushed."""
+    gc.set_threshold(*GC_THRESHOLDS)
     argv = sys.argv[1:]
     code = main(argv)
     if argv[:1] and argv[0] in FAST_EXIT_COMMANDS:
