@@ -18,6 +18,7 @@ from mjxleg.model import params as P
 from mjxleg.model import paramsets, published
 from mjxleg.model.scenario import Scenario
 from mjxleg.sweeps import runner
+from mjxleg.viz.worker import FigureWorker
 
 DESCRIPTION = "isolated Chinese 50th-male limb, buttock mass 0-7 kg, Shape 1 front-end at 40 km/h (seed 004)"
 COLUMNS = ["butt_mass_kg", *published.SEED004_METRICS, "status"]
@@ -41,19 +42,21 @@ def render_plan(quick: bool = False):
 
 
 def run(out_dir: Path, *, quick: bool = False, chunk_size: int = 8) -> pd.DataFrame:
-    df = runner.sweep(scenario(quick), {"butt_mass": masses(quick)}, chunk_size=chunk_size if not quick else 2)
-    df.to_csv(out_dir / "summary.csv", index=False)
-    df.to_parquet(out_dir / "summary.parquet", index=False)
-    ref = published.seed004_tables()
-    ref = ref[(ref["shape"] == "shape1") & (ref["model"] == "isolated")].set_index("butt_mass_kg")
-    comp = df[COLUMNS].copy()
-    for col in published.SEED004_METRICS:
-        pub = ref[col].reindex(comp["butt_mass_kg"]).to_numpy()
-        comp[f"{col}_seed004"] = pub
-        comp[f"{col}_relerr_pct"] = 100.0 * (comp[col] - pub) / pub
-    comp.to_csv(out_dir / "comparison_seed004.csv", index=False)
-    _print_table(comp)
-    _plot(df, ref, out_dir / "quickstart.png")
+    # the figure worker starts now and imports matplotlib on the other core while the sweep runs
+    with FigureWorker() as worker:
+        df = runner.sweep(scenario(quick), {"butt_mass": masses(quick)}, chunk_size=chunk_size if not quick else 2)
+        ref = published.seed004_tables()
+        ref = ref[(ref["shape"] == "shape1") & (ref["model"] == "isolated")].set_index("butt_mass_kg")
+        worker.draw("ours_vs_reference", **_figure(df, ref, out_dir / "quickstart.png"))
+        df.to_csv(out_dir / "summary.csv", index=False)
+        df.to_parquet(out_dir / "summary.parquet", index=False)
+        comp = df[COLUMNS].copy()
+        for col in published.SEED004_METRICS:
+            pub = ref[col].reindex(comp["butt_mass_kg"]).to_numpy()
+            comp[f"{col}_seed004"] = pub
+            comp[f"{col}_relerr_pct"] = 100.0 * (comp[col] - pub) / pub
+        comp.to_csv(out_dir / "comparison_seed004.csv", index=False)
+        _print_table(comp)
     return df
 
 
@@ -72,25 +75,18 @@ def _print_table(comp: pd.DataFrame) -> None:
               f"over the 3 ligament elongations: {np.nanmean(err.drop(columns=moments).to_numpy()):.0f} %")
 
 
-def _plot(df: pd.DataFrame, ref: pd.DataFrame, path: Path) -> None:
-    from matplotlib.figure import Figure
-
+def _figure(df: pd.DataFrame, ref: pd.DataFrame, path: Path) -> dict:
+    """The arguments of :func:`mjxleg.viz.figures.ours_vs_reference` for ``quickstart.png``."""
     groups = [("Femur moments [N m]", published.SEED004_METRICS[0:3]),
               ("Tibia moments [N m]", published.SEED004_METRICS[6:10]),
               ("Ligament elongation [mm]", published.SEED004_METRICS[3:6])]
-    fig = Figure(figsize=(15, 4.5))
-    axes = fig.subplots(1, 3)
-    for ax, (title, cols) in zip(axes, groups):
-        for i, col in enumerate(cols):
-            c = f"C{i}"
-            label = col.rsplit("_", 1)[0].replace("_moment", "").replace("_elongation", "")
-            ax.plot(df["butt_mass_kg"], df[col], "-o", color=c, label=f"{label} (mjxleg)")
-            ax.plot(ref.index, ref[col], "s--", color=c, mfc="none", alpha=0.7, label=f"{label} (seed 004 FE)")
-        ax.set_xlabel("buttock mass [kg]")
-        ax.set_title(title)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
-    fig.suptitle("Isolated limb, Shape 1 front-end, 40 km/h: mjxleg vs seed 004 Table A1")
-    # fixed margins for this 15 x 4.5 in layout: tight_layout() drew the figure once more (0.3-0.5 s here)
-    fig.subplots_adjust(left=0.04, right=0.99, bottom=0.11, top=0.88, wspace=0.16)
-    fig.savefig(path, dpi=110)
+    cols = [c for _, group in groups for c in group]
+    return dict(
+        path=str(path), x=df["butt_mass_kg"].to_numpy(), ours={c: df[c].to_numpy() for c in cols},
+        x_ref=ref.index.to_numpy(), ref={c: ref[c].to_numpy() for c in cols},
+        panels=[(title, [(c.rsplit("_", 1)[0].replace("_moment", "").replace("_elongation", ""), c)
+                         for c in group]) for title, group in groups],
+        xlabel="buttock mass [kg]", title="Isolated limb, Shape 1 front-end, 40 km/h: mjxleg vs seed 004 Table A1",
+        ref_label="seed 004 FE",
+        # fixed margins for this 15 x 4.5 in layout: tight_layout() drew the figure once more (0.3-0.5 s here)
+        margins=dict(left=0.04, right=0.99, bottom=0.11, top=0.88, wspace=0.16))
