@@ -74,11 +74,19 @@ class Params:
                 arr = np.asarray(v, dtype=float) if not isinstance(v, jax.Array) else v
             except (TypeError, ValueError):
                 raise ParamError(f"{k} must be a number or an array of numbers, got {v!r}") from None
-            vals[k] = jnp.asarray(arr)
+            vals[k] = arr if isinstance(arr, jax.Array) else float_array(arr)
         return dataclasses.replace(self, **vals)
 
     def as_dict(self) -> dict:
         return {f: getattr(self, f) for f in FIELDS}
+
+
+def float_array(v) -> jax.Array:
+    """``v`` as a jax array of jax's default float dtype (float32, or float64 with ``jax_enable_x64``),
+    converted on the host and then put on the device.  ``jnp.asarray`` of a float64 array converts it on
+    the device instead, by a small compiled program per shape: a fresh process loads ten of them before
+    the quickstart's rollout (20-40 ms each on this 2-core machine).  The values are the same."""
+    return jax.device_put(np.asarray(v, dtype=jax.dtypes.canonicalize_dtype(float)))
 
 
 FIELDS = tuple(f.name for f in dataclasses.fields(Params))
@@ -142,7 +150,7 @@ def default_params(frontend: str = "shape1", param_set: str = paramsets.DEFAULT,
     if frontend not in C.FRONTENDS:
         raise ParamError(f"frontend must be one of {sorted(C.FRONTENDS)}, got {frontend!r}")
     fe = C.FRONTENDS[frontend]
-    f = jnp.asarray
+    f = float_array
     p = Params(
         butt_mass=f(0.0), speed=f(float(C.IMPACT_SPEED)), vehicle_mass=f(float(C.VEHICLE_MASS)),
         bumper_height=f(fe.bumper_height), ble_height=f(fe.ble_height), lbs_height=f(fe.lbs_height),
@@ -252,8 +260,15 @@ def stack(rows: list[Params]) -> Params:
 
 
 def broadcast(p: Params, n: int) -> Params:
-    """Repeat an unbatched Params ``n`` times along a new leading axis."""
-    return jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (n,) + jnp.shape(x)), p)
+    """Repeat an unbatched Params ``n`` times along a new leading axis (on the host, as :func:`float_array`,
+    unless ``p`` holds tracers)."""
+    def rep(x):
+        try:
+            host = np.asarray(x)
+        except jax.errors.TracerArrayConversionError:
+            return jnp.broadcast_to(x, (n,) + jnp.shape(x))
+        return jax.device_put(np.broadcast_to(host, (n,) + host.shape))
+    return jax.tree_util.tree_map(rep, p)
 
 
 

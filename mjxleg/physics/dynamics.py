@@ -41,6 +41,8 @@ import jax.scipy.linalg
 import mujoco
 import numpy as np
 
+from mjxleg.model.params import float_array
+
 FREE, BALL, SLIDE, HINGE = (int(mujoco.mjtJoint.mjJNT_FREE), int(mujoco.mjtJoint.mjJNT_BALL),
                             int(mujoco.mjtJoint.mjJNT_SLIDE), int(mujoco.mjtJoint.mjJNT_HINGE))
 MINVAL = float(mujoco.mjMINVAL)       # MuJoCo's guard against division by a zero subtree mass
@@ -129,7 +131,7 @@ class ModelArrays:
 
     @classmethod
     def of(cls, mj: mujoco.MjModel) -> "ModelArrays":
-        return cls(jnp.asarray(mj.body_mass), jnp.asarray(mj.body_inertia))
+        return cls(float_array(mj.body_mass), float_array(mj.body_inertia))
 
     def replace(self, **changes) -> "ModelArrays":
         return dataclasses.replace(self, **changes)
