@@ -148,4 +148,9 @@ def _child() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(_child())
+    code = _child()
+    # the PNG is written and closed: leave without the interpreter's teardown of matplotlib (0.1-0.2 s here),
+    # which the parent would wait for
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
