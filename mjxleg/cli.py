@@ -29,7 +29,8 @@ FAST_EXIT_COMMANDS = ("run",)
 # CPython's thresholds the collector went over them again and again: in a warm ``mjxleg run quickstart`` on this
 # 2-core machine it ran 558 times, 4 of them full collections, 0.64-0.79 s in all (timed with gc.callbacks).  At
 # these thresholds it ran 7 times, 0.15-0.26 s.  A young generation of 50,000 objects is still collected many
-# times a second in a long study, so cyclic garbage cannot pile up.
+# times a second in a long study, so cyclic garbage cannot pile up: peak RSS of ``mjxleg run buttock_mass --quick``
+# 1362-1364 MB against 1365 MB at CPython's thresholds, of ``mjxleg run kajzer --quick`` 375 against 378 MB.
 GC_THRESHOLDS = (50_000, 20, 20)
 
 
