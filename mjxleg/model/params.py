@@ -70,11 +70,13 @@ class Params:
             raise ParamError(f"unknown parameter {sorted(unknown)[0]!r}; known: {', '.join(FIELDS)}")
         vals = {}
         for k, v in kw.items():
+            if isinstance(v, jax.Array):
+                vals[k] = v
+                continue
             try:
-                arr = np.asarray(v, dtype=float) if not isinstance(v, jax.Array) else v
+                vals[k] = float_array(v)
             except (TypeError, ValueError):
                 raise ParamError(f"{k} must be a number or an array of numbers, got {v!r}") from None
-            vals[k] = arr if isinstance(arr, jax.Array) else float_array(arr)
         return dataclasses.replace(self, **vals)
 
     def as_dict(self) -> dict:
