@@ -183,7 +183,7 @@ def test_rig_characteristics():
     """Every part curve of every configuration has CURVE_POINTS points (they batch); heights are seed 000 Table 2's
     (float32 leaves, 1e-7 m); the bumper + 10 mm leg layer and hood edge + 30 mm thigh layer are softer than either
     part alone (series); the rig has no lower stiffener (zero force). Reference: seed 000 Fig. 6 and its text; the
-    shared-length rule of loads._frontend_geometry."""
+    shared-length rule of loads.frontend_geometry."""
     tissue = B.leg_tissue_curve()
     assert tissue[1, 1] == pytest.approx(float(C.BUNKETORP_LEG_TISSUE_STIFFNESS) * 0.010, rel=EXACT)
     for name in ORDER:

@@ -140,7 +140,7 @@ def test_bad_input_names_the_argument_and_range(fn, argnames, bad):
     for i, name in enumerate(argnames):
         args = [0.001] * len(argnames)
         args[i] = bad
-        with pytest.raises(ParamError, match=rf"{name} must be .*finite and >= 0"):
+        with pytest.raises(ParamError, match=rf"{name}( must be | = ).*\[0, inf\)"):
             fn(*args)
 
 

@@ -120,3 +120,105 @@ def test_no_import_cycle():
 def test_cycle_finder_sees_a_cycle(graph, expect):
     """Negative control: the checker itself finds a two-module cycle."""
     assert (_cycle(graph) is not None) is expect
+
+
+# --- public names across modules ----------------------------------------------------------------------------------
+
+
+def _module_aliases(path: pathlib.Path, tree: ast.Module) -> dict[str, str]:
+    """Local names bound to mjxleg modules by ``import``/``from ... import`` in ``path``."""
+    mod = _module_name(path)
+    pkg = mod if path.name == "__init__.py" else mod.rpartition(".")[0]
+    out = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for a in node.names:
+                if a.name.split(".")[0] == "mjxleg":
+                    out[a.asname or a.name.split(".")[0]] = a.name if a.asname else "mjxleg"
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = ".".join(pkg.split(".")[: len(pkg.split(".")) - node.level + 1])
+                base = f"{base}.{node.module}" if node.module else base
+            else:
+                base = node.module or ""
+            for a in node.names:
+                if base.split(".")[0] == "mjxleg" and _exists(f"{base}.{a.name}"):
+                    out[a.asname or a.name] = f"{base}.{a.name}"
+    return out
+
+
+def private_uses(path: pathlib.Path, source: str | None = None) -> list[str]:
+    """Uses in ``path`` of another mjxleg module's ``_name``: ``from m import _x`` or ``m._x`` (dunders allowed)."""
+    source = path.read_text() if source is None else source
+    tree = ast.parse(source)
+    mod = _module_name(path)
+    pkg = mod if path.name == "__init__.py" else mod.rpartition(".")[0]
+    aliases = _module_aliases(path, tree)
+    bad = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = ".".join(pkg.split(".")[: len(pkg.split(".")) - node.level + 1])
+                base = f"{base}.{node.module}" if node.module else base
+            else:
+                base = node.module or ""
+            if base.split(".")[0] != "mjxleg" or base == mod:
+                continue
+            bad += [f"{mod}:{node.lineno} from {base} import {a.name}" for a in node.names
+                    if a.name.startswith("_") and not a.name.startswith("__")]
+        elif (isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__")
+              and isinstance(node.value, ast.Name) and aliases.get(node.value.id, mod) != mod):
+            bad.append(f"{mod}:{node.lineno} {aliases[node.value.id]}.{node.attr}")
+    return bad
+
+
+def test_no_private_names_across_modules():
+    """A name one module uses from another is public: no ``from m import _x``, no ``m._x`` (ast, every module)."""
+    bad = [b for p in sorted(PKG.rglob("*.py")) for b in private_uses(p)]
+    assert not bad, "private names used across modules:\n" + "\n".join(bad)
+
+
+def test_private_name_checker_sees_both_forms():
+    """Negative control: both forms are found in a module written for the purpose."""
+    path = PKG / "sweeps" / "runner.py"
+    src = "from mjxleg.sweeps.chunks import _hidden\nfrom mjxleg.sweeps import store\nstore._Secret\n"
+    found = private_uses(path, src)
+    assert len(found) == 2, found
+
+
+# --- rooms ------------------------------------------------------------------------------------------------------
+
+def test_rigs_and_viz_keep_to_their_rooms():
+    """``rigs/`` imports nothing from calibration, studies or viz; ``viz/`` imports nothing from rigs."""
+    bad = [f"{m} -> {d}" for m, deps in GRAPH.items() for d in deps
+           if (_layer(m) == "rigs" and _layer(d) in ("calibration", "studies", "viz"))
+           or (_layer(m) == "viz" and _layer(d) == "rigs")]
+    assert not bad, "\n".join(sorted(bad))
+
+
+# --- function size ----------------------------------------------------------------------------------------------
+
+MAX_FUNCTION_LINES = 120  # lines of code, docstrings, comments and blank lines not counted
+
+
+def code_lines(source: str, node: ast.AST) -> int:
+    """Lines of code in ``node``: not blank, not a comment, not inside a docstring."""
+    doc = set()
+    for n in ast.walk(node):
+        if (isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)) and n.body
+                and isinstance(n.body[0], ast.Expr) and isinstance(n.body[0].value, ast.Constant)
+                and isinstance(n.body[0].value.value, str)):
+            doc.update(range(n.body[0].lineno, n.body[0].end_lineno + 1))
+    lines = source.splitlines()
+    return sum(1 for i in range(node.lineno, node.end_lineno + 1)
+               if i not in doc and lines[i - 1].strip() and not lines[i - 1].strip().startswith("#"))
+
+
+def test_no_function_longer_than_the_limit():
+    long = []
+    for p in sorted(PKG.rglob("*.py")):
+        src = p.read_text()
+        for n in ast.walk(ast.parse(src)):
+            if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef)) and code_lines(src, n) > MAX_FUNCTION_LINES:
+                long.append(f"{_module_name(p)}.{n.name}: {code_lines(src, n)} lines")
+    assert not long, f"functions over {MAX_FUNCTION_LINES} lines of code:\n" + "\n".join(long)

@@ -13,7 +13,7 @@ from mjxleg import constants as C
 from mjxleg.errors import ParamError
 from mjxleg.model import params as P
 from mjxleg.model import paramsets
-from mjxleg.physics.loads import _accumulate, kin_from_mjx
+from mjxleg.physics.loads import accumulate_wrenches, kin_from_mjx
 from mjxleg.rigs import legform as L
 
 STATIC_RTOL = 5e-3       # settled knee displacement/angle against the input curve (relative)
@@ -42,7 +42,7 @@ def _settle(loads_shear, moments):
             d = mjx.fwd_velocity(m, d)
             k = kin_from_mjx(d)
             pt = k.xpos[lf.tibia_body][None]
-            xfrc = _accumulate(lf.mj.nbody, k, np.array([lf.tibia_body]), pt,
+            xfrc = accumulate_wrenches(lf.mj.nbody, k, np.array([lf.tibia_body]), pt,
                                jnp.stack([force, 0.0 * force, 0.0 * force])[None])
             xfrc = xfrc.at[lf.tibia_body, 4].add(moment)
             d = d.replace(qfrc_applied=L.knee_qfrc(lf, d.qpos, d.qvel, **damping), xfrc_applied=xfrc)

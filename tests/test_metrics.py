@@ -257,5 +257,5 @@ def test_ligament_ais_slack_ligament_is_ais_1():
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf, -1.0001, [0.1, math.nan], "12 %", None])
 def test_ligament_ais_rejects_nan_inf_and_strain_below_minus_one(bad):
-    with pytest.raises(ParamError, match=r"strain must be a real number or array, finite and >= -1"):
+    with pytest.raises(ParamError, match=r"strain( must be | = ).*\[-1, inf\)"):
         M.ligament_ais(bad)

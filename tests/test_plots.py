@@ -312,7 +312,7 @@ def test_risk_map_higher_is_worse_false_reverses_the_colormap():
      ["x='a'", "collinear"]),
     (pd.DataFrame({"a": [0.0, 1.0, 0.0, 1.0], "b": [0.0, 0.0, 1.0, 1.0], "z": [np.nan] * 4}), ["value", "'z'"]),
     (pd.DataFrame({"a": [0.0, 0.0, 1.0], "b": [0.0, 0.0, 1.0], "z": [1.0, 2.0, 3.0]}), ["x='a'", "y='b'", "2 times"]),
-    (pd.DataFrame({"a": [0.0, np.nan, 1.0], "b": [0.0, 1.0, 1.0], "z": [1.0, 2.0, 3.0]}), ["x", "'a'", "non-finite"]),
+    (pd.DataFrame({"a": [0.0, np.nan, 1.0], "b": [0.0, 1.0, 1.0], "z": [1.0, 2.0, 3.0]}), ["x", "'a'", "finite"]),
     (pd.DataFrame({"a": [0.0, 1.0, 1.0]}), ["y", "'b'", "columns: a"]),
 ])
 def test_risk_map_bad_input_raises_param_error_naming_the_field(df, words):

@@ -34,15 +34,15 @@ import pandas as pd
 from mjxleg import rollout
 from mjxleg.calibration.resolve import (
     BOUND_EPS,
-    _first,
-    _from_z,
-    _resolve_bounds,
-    _resolve_free,
-    _resolve_params0,
-    _resolve_references,
-    _resolve_starts,
-    _to_z,
+    first_case_value,
+    from_z,
     metric_keys,
+    resolve_bounds,
+    resolve_free,
+    resolve_params0,
+    resolve_references,
+    resolve_starts,
+    to_z,
 )
 from mjxleg.errors import ParamError
 from mjxleg.model import params as P
@@ -294,12 +294,12 @@ def _problem(scenario, params0, free, loss, reference, metrics, bounds, starts, 
         raise ParamError(f"scenario must be a mjxleg.Scenario, got {type(scenario).__name__}")
     if transform is not None and not callable(transform):
         raise ParamError(f"transform must be None or a callable transform(params, values) -> Params, got {transform!r}")
-    free = _resolve_free(free, transform)
+    free = resolve_free(free, transform)
     if not (callable(loss) or loss in LOSSES):
         raise ParamError(f"loss must be one of {LOSSES} or a callable loss(metrics, reference) -> scalar, got {loss!r}")
-    refs, multi = _resolve_references(scenario, reference, metrics)
-    p0 = _resolve_params0(scenario, params0, len(refs) if multi else None)
-    b = _resolve_bounds(scenario, free, bounds)
+    refs, multi = resolve_references(scenario, reference, metrics)
+    p0 = resolve_params0(scenario, params0, len(refs) if multi else None)
+    b = resolve_bounds(scenario, free, bounds)
     ref = refs[0]
     if not callable(loss):
         zero = [k for r in refs for k, v in r.items() if v == 0.0]
@@ -309,7 +309,7 @@ def _problem(scenario, params0, free, loss, reference, metrics, bounds, starts, 
         optimizer = DEFAULT_OPTIMIZER
     if not isinstance(optimizer, optax.GradientTransformation):
         raise ParamError(f"optimizer must be an optax.GradientTransformation, got {type(optimizer).__name__}")
-    st = _resolve_starts(starts, p0, free, b)
+    st = resolve_starts(starts, p0, free, b)
     keys = tuple(ref)
     names = _loss_metric_names(metric_keys(scenario), keys, bool(smooth))
     return _Problem(scenario, free, b, p0, ref, keys, names, loss, optimizer, st, batch,
@@ -322,7 +322,7 @@ def _setup(pr: _Problem):
     lo = np.array([pr.bounds[n][0] for n in pr.free])
     hi = np.array([pr.bounds[n][1] for n in pr.free])
     span = hi - lo
-    z0 = _to_z(np.clip(pr.starts, lo + BOUND_EPS * span, hi - BOUND_EPS * span), lo, hi)
+    z0 = to_z(np.clip(pr.starts, lo + BOUND_EPS * span, hi - BOUND_EPS * span), lo, hi)
     dtype = jnp.asarray(pr.params0.butt_mass).dtype
     z0 = jnp.asarray(z0, dtype)
     state0 = jax.vmap(pr.optimizer.init)(z0)
@@ -379,7 +379,7 @@ def loss_and_grad(scenario: Scenario, params0=None, *, free: Sequence[str], refe
     pr = _problem(scenario, params0, free, loss, reference, metrics, bounds, at, optimizer, batch, gauss_newton,
                   smooth, transform)
     fn, _, z0, state0, shared, dtype = _setup(pr)
-    width = _first(pr.params0.damage_width) if damage_width is None else float(damage_width)
+    width = first_case_value(pr.params0.damage_width) if damage_width is None else float(damage_width)
     _, _, val, gz, mvec, jm = fn(z0, state0, *shared, jnp.asarray(width, dtype), jnp.asarray(1.0, dtype))
     val, gz, z, mvec, jm = (np.asarray(a, float) for a in results.to_host((val, gz, z0, mvec, jm)))
     lo, hi = (np.array([pr.bounds[n][i] for n in pr.free]) for i in (0, 1))
@@ -524,7 +524,7 @@ def calibrate(scenario: Scenario, params0=None, *, free: Sequence[str], referenc
         wide, sharp = damage_width
     except (TypeError, ValueError):
         raise ParamError(f"damage_width must be a pair (wide, sharp or None), got {damage_width!r}") from None
-    sharp = _first(pr.params0.damage_width) if sharp is None else float(sharp)
+    sharp = first_case_value(pr.params0.damage_width) if sharp is None else float(sharp)
     wide = float(wide)
     lo_w, hi_w = P.RANGES["damage_width"][:2]
     if not (lo_w <= sharp <= wide <= hi_w):
@@ -571,13 +571,13 @@ def calibrate(scenario: Scenario, params0=None, *, free: Sequence[str], referenc
         gnorms[i] = np.linalg.norm(np.asarray(g_h, float), axis=-1)
         if verbose and (i % every == 0 or i == steps - 1):
             best = int(np.nanargmin(val_h)) if np.any(np.isfinite(val_h)) else 0
-            x = _from_z(z_h, lo, hi)
+            x = from_z(z_h, lo, hi)
             vals = "; ".join(", ".join(f"{n}={x[s, j]:.5g}" for j, n in enumerate(pr.free)) for s in range(nstart))
             print(f"  step {i:4d}  width {w:.3g}  loss {val_h[best]:.4g} (best of {nstart})  "
                   f"|grad| {gnorms[i, best]:.3g}  [{vals}]")
         z, state = z_new, state_new
-    xs = _from_z(zs, lo, hi)
-    final_values = _from_z(zb, lo, hi)
+    xs = from_z(zs, lo, hi)
+    final_values = from_z(zb, lo, hi)
     if not np.any(np.isfinite(final_losses)):
         raise FloatingPointError("calibration diverged: the final loss of every start is not finite")
     best = int(np.nanargmin(np.where(np.isfinite(final_losses), final_losses, np.nan)))

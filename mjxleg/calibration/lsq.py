@@ -30,7 +30,7 @@ import pandas as pd
 import scipy.optimize
 
 from mjxleg import rollout
-from mjxleg.calibration.resolve import _resolve_references
+from mjxleg.calibration.resolve import resolve_references
 from mjxleg.errors import ParamError
 from mjxleg.model import params as P
 from mjxleg.model.scenario import Scenario
@@ -137,7 +137,7 @@ def calibrate_batched(scenario: Scenario, params0: P.Params, *, free: Sequence[s
     """
     t_start = time.perf_counter()
     free, b, s = _check_free(free, bounds, starts)
-    refs, multi = _resolve_references(scenario, reference, metrics)
+    refs, multi = resolve_references(scenario, reference, metrics)
     ncase = len(refs)
     names = tuple(refs[0])
     ref = np.array([[r[k] for k in names] for r in refs])

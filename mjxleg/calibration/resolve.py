@@ -24,17 +24,17 @@ BOUND_EPS = 1e-4                  # starts on a bound are moved this fraction of
 
 
 
-def _first(x) -> float:
+def first_case_value(x) -> float:
     """The first case's value of a leaf (the leaf itself for one case)."""
     return float(np.asarray(x).reshape(-1)[0])
 
 
-def _to_z(x, lo, hi):
+def to_z(x, lo, hi):
     u = (np.asarray(x, float) - lo) / (hi - lo)
     return np.log(u) - np.log1p(-u)
 
 
-def _from_z(z, lo, hi):
+def from_z(z, lo, hi):
     return lo + (hi - lo) / (1.0 + np.exp(-np.asarray(z, float)))
 
 
@@ -56,7 +56,7 @@ def _column_to_key() -> dict:
     return {col: (key, fac) for key, (col, fac) in cols.items()}
 
 
-def _resolve_references(scenario: Scenario, reference, metrics: Sequence[str] | None):
+def resolve_references(scenario: Scenario, reference, metrics: Sequence[str] | None):
     """(list of SI reference dicts, one per case; multi-case?) from a row or from rows.
 
     A dict or a Series is one case; a DataFrame or a list/tuple of dicts/Series gives one case per row,
@@ -121,7 +121,7 @@ def _resolve_reference(scenario: Scenario, reference, metrics: Sequence[str] | N
     return out
 
 
-def _resolve_free(free, transform=None) -> tuple:
+def resolve_free(free, transform=None) -> tuple:
     if isinstance(free, str):
         free = [free]
     free = tuple(free)
@@ -143,7 +143,7 @@ def _resolve_free(free, transform=None) -> tuple:
     return free
 
 
-def _resolve_bounds(scenario: Scenario, free: tuple, bounds: Mapping | None) -> dict:
+def resolve_bounds(scenario: Scenario, free: tuple, bounds: Mapping | None) -> dict:
     bounds = dict(bounds or {})
     unknown = [k for k in bounds if k not in free]
     if unknown:
@@ -175,7 +175,7 @@ def _resolve_bounds(scenario: Scenario, free: tuple, bounds: Mapping | None) -> 
     return out
 
 
-def _resolve_params0(scenario: Scenario, params0, ncase: int | None = None) -> P.Params:
+def resolve_params0(scenario: Scenario, params0, ncase: int | None = None) -> P.Params:
     """One unbatched Params (``ncase`` None), or a Params batched over ``ncase`` cases (leading axis)."""
     p = jax.tree_util.tree_map(jnp.asarray, P.from_spec(scenario.frontend, params0, "params0", scenario.param_set))
     ref = P.default_params(scenario.frontend, scenario.param_set)
@@ -190,7 +190,7 @@ def _resolve_params0(scenario: Scenario, params0, ncase: int | None = None) -> P
     return P.validate(p, scenario.hip_height)
 
 
-def _resolve_starts(starts, params0: P.Params, free: tuple, bounds: dict) -> np.ndarray:
+def resolve_starts(starts, params0: P.Params, free: tuple, bounds: dict) -> np.ndarray:
     lo = np.array([bounds[n][0] for n in free])
     hi = np.array([bounds[n][1] for n in free])
     if isinstance(starts, (int, np.integer, type(None))) and not isinstance(starts, bool):
@@ -199,7 +199,7 @@ def _resolve_starts(starts, params0: P.Params, free: tuple, bounds: dict) -> np.
             raise ParamError(f"starts must be an array (nstart, {len(free)}) of values: {derived[0]!r} is a parameter "
                              f"of the transform, so params0 holds no start value for it")
         # the first case's value (the free leaves of a batched params0 are overwritten by the fit)
-        x0 = np.array([_first(getattr(params0, n)) for n in free])
+        x0 = np.array([first_case_value(getattr(params0, n)) for n in free])
     if starts is None:
         starts = 1
     if isinstance(starts, (int, np.integer)) and not isinstance(starts, bool):
@@ -211,10 +211,10 @@ def _resolve_starts(starts, params0: P.Params, free: tuple, bounds: dict) -> np.
                 raise ParamError(f"params0.{name} = {x0[j]:g} is outside the bounds [{lo[j]:g}, {hi[j]:g}]")
         if n == 1:
             return x0[None, :]
-        z0 = _to_z(np.clip(x0, lo + BOUND_EPS * (hi - lo), hi - BOUND_EPS * (hi - lo)), lo, hi)
+        z0 = to_z(np.clip(x0, lo + BOUND_EPS * (hi - lo), hi - BOUND_EPS * (hi - lo)), lo, hi)
         offs = np.linspace(-DEFAULT_SPREAD / 2, DEFAULT_SPREAD / 2, n)
         z = np.stack([z0[j] + (offs if j % 2 == 0 else offs[::-1]) for j in range(len(free))], axis=1)
-        return _from_z(z, lo, hi)
+        return from_z(z, lo, hi)
     try:
         arr = np.asarray(starts, dtype=float)
     except (TypeError, ValueError):

@@ -51,38 +51,13 @@ import jax.numpy as jnp
 import numpy as np
 
 from mjxleg import constants as C
-from mjxleg.errors import ParamError
+from mjxleg.errors import ParamError, check_range
 
 # definition (dimensionless, relative to the limit): "at the limit" to the rounding of a unit conversion, 4 units in
 # the last place of a float64 (module docstring)
 LIMIT_RTOL = 4.0 * float(np.finfo(np.float64).eps)
 
 ArrayLike = Any  # float, numpy array or jax array
-
-
-def _checked(name: str, x, unit: str):
-    """``x`` as an array (numpy, or the jax array itself) after checking it is a real peak value >= 0."""
-    allowed = f"a real number or array of real numbers, finite and >= 0 {unit} (a peak magnitude)"
-    if x is None or isinstance(x, (bool, np.bool_, str, bytes)):
-        raise ParamError(f"{name} must be {allowed}, got {x!r}")
-    if isinstance(x, jax.Array):
-        if not (jnp.issubdtype(x.dtype, jnp.floating) or jnp.issubdtype(x.dtype, jnp.integer)):
-            raise ParamError(f"{name} must be {allowed}, got a jax array of dtype {x.dtype}")
-        if isinstance(x, jax.core.Tracer):
-            return x  # traced: the values are not known here
-        vals = np.asarray(x)
-    else:
-        try:
-            vals = np.asarray(x)
-        except (TypeError, ValueError):
-            raise ParamError(f"{name} must be {allowed}, got {x!r}") from None
-        if vals.dtype.kind not in "iuf":
-            raise ParamError(f"{name} must be {allowed}, got {x!r} (dtype {vals.dtype})")
-    bad = ~np.isfinite(vals) | (vals < 0)
-    if np.any(bad):
-        first = float(np.atleast_1d(vals)[np.atleast_1d(bad)][0])
-        raise ParamError(f"{name} must be {allowed}, got {first!r}")
-    return x if isinstance(x, jax.Array) else vals.astype(float)
 
 
 def _broadcast(**named):
@@ -132,9 +107,9 @@ def eevc_pass(shear_m: ArrayLike, bending_rad: ArrayLike, tibia_accel_ms2: Array
       >>> bool(eevc_pass(0.006, 0.1, 1000.0))
       True
     """
-    s = _checked("shear_m", shear_m, "m")
-    b = _checked("bending_rad", bending_rad, "rad")
-    a = _checked("tibia_accel_ms2", tibia_accel_ms2, "m/s^2")
+    s = check_range("shear_m", shear_m, 0.0, unit="m", dtype=float)
+    b = check_range("bending_rad", bending_rad, 0.0, unit="rad", dtype=float)
+    a = check_range("tibia_accel_ms2", tibia_accel_ms2, 0.0, unit="m/s^2", dtype=float)
     _broadcast(shear_m=s, bending_rad=b, tibia_accel_ms2=a)
     ok = (at_or_below(s, float(C.EEVC_KNEE_SHEAR_LIMIT)) & at_or_below(b, float(C.EEVC_KNEE_BENDING_LIMIT))
           & at_or_below(a, float(C.EEVC_TIBIA_ACCEL_LIMIT)))
@@ -159,10 +134,10 @@ def flexpli_r127_pass(tibia_moment_Nm: ArrayLike, mcl_m: ArrayLike, acl_m: Array
     Raises:
       ParamError: an input that is not a real number, or NaN, infinite or negative; shapes that do not broadcast.
     """
-    m = _checked("tibia_moment_Nm", tibia_moment_Nm, "N m")
-    mcl = _checked("mcl_m", mcl_m, "m")
-    acl = _checked("acl_m", acl_m, "m")
-    pcl = _checked("pcl_m", pcl_m, "m")
+    m = check_range("tibia_moment_Nm", tibia_moment_Nm, 0.0, unit="N m", dtype=float)
+    mcl = check_range("mcl_m", mcl_m, 0.0, unit="m", dtype=float)
+    acl = check_range("acl_m", acl_m, 0.0, unit="m", dtype=float)
+    pcl = check_range("pcl_m", pcl_m, 0.0, unit="m", dtype=float)
     _broadcast(tibia_moment_Nm=m, mcl_m=mcl, acl_m=acl, pcl_m=pcl)
     cru = float(C.R127_FLEXPLI_CRUCIATE_LIMIT)
     ok = (at_or_below(m, float(C.R127_FLEXPLI_TIBIA_MOMENT_LIMIT)) & at_or_below(mcl, float(C.R127_FLEXPLI_MCL_LIMIT))
@@ -192,7 +167,7 @@ def sliding_scale(value: ArrayLike, higher: float, lower: float, *, name: str = 
     if not (np.isfinite(higher) and np.isfinite(lower) and lower > higher):
         raise ParamError(f"sliding scale limits must be finite with lower > higher, got higher={higher!r}, "
                          f"lower={lower!r}")
-    v = _checked(name, value, unit)
+    v = check_range(name, value, 0.0, unit=unit, dtype=float)
     xp = _xp(v)
     return _out(xp.clip((lower - v) / (lower - higher), 0.0, 1.0))
 
@@ -229,8 +204,8 @@ def euroncap_knee_points(mcl_m: ArrayLike, acl_m: ArrayLike, pcl_m: ArrayLike) -
     """
     frac = sliding_scale(mcl_m, float(C.EURONCAP_FLEXPLI_MCL_HIGHER), float(C.EURONCAP_FLEXPLI_MCL_LOWER),
                          name="mcl_m", unit="m")
-    acl = _checked("acl_m", acl_m, "m")
-    pcl = _checked("pcl_m", pcl_m, "m")
+    acl = check_range("acl_m", acl_m, 0.0, unit="m", dtype=float)
+    pcl = check_range("pcl_m", pcl_m, 0.0, unit="m", dtype=float)
     _broadcast(mcl_m=frac, acl_m=acl, pcl_m=pcl)
     cap = float(C.EURONCAP_FLEXPLI_CRUCIATE_CAP) * (1.0 - LIMIT_RTOL)
     xp = _xp(frac, acl, pcl)

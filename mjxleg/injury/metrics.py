@@ -11,7 +11,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from mjxleg.errors import ParamError
+from mjxleg.errors import ParamError, check_range
 
 
 def update_peak(prev, x):
@@ -73,17 +73,7 @@ def ligament_ais(strain):
     """
     from mjxleg.constants import LIG_AIS_STRAIN
 
-    allowed = f"a real number or array, finite and >= {LIG_STRAIN_MIN:g} (strain = l / l0 - 1, 1)"
-    try:
-        e = np.asarray(strain)
-    except (TypeError, ValueError):
-        raise ParamError(f"strain must be {allowed}, got {strain!r}") from None
-    if e.dtype.kind not in "iuf":
-        raise ParamError(f"strain must be {allowed}, got {strain!r} (dtype {e.dtype})")
-    e = e if np.issubdtype(e.dtype, np.floating) else e.astype(float)
-    bad = ~np.isfinite(e) | (e < LIG_STRAIN_MIN)
-    if np.any(bad):
-        raise ParamError(f"strain must be {allowed}, got {float(np.atleast_1d(e)[np.atleast_1d(bad)][0])!r}")
+    e = check_range("strain", strain, LIG_STRAIN_MIN, unit="(strain = l / l0 - 1, 1)", allow_empty=True)
     lo, mid, _ = (e.dtype.type(float(c)) for c in LIG_AIS_STRAIN)  # a float32 0.12 is 12 %
     return np.where(e < lo, 1, np.where(e <= mid, 2, 3)).astype(int)
 

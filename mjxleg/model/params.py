@@ -16,7 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from mjxleg import constants as C
-from mjxleg.errors import ParamError
+from mjxleg.errors import ParamError, check_range
 from mjxleg.model import paramsets
 
 
@@ -199,26 +199,27 @@ def from_spec(frontend: str, spec, name: str = "params", param_set: str = params
 HIP_BOUNDED = ("bumper_height", "lbs_height")
 
 
-def _check_scalar(name: str, value, hip_height: float | None) -> None:
+def check_field(name: str, value, hip_height: float | None) -> None:
+    """Check one ``Params`` field (scalar or batched) against ``RANGES`` and, for ``HIP_BOUNDED``, the hip.
+
+    >>> check_field("speed", 11.1, None)
+    >>> check_field("bumper_height", 1.2, 0.9)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    mjxleg.errors.ParamError: bumper_height = 1.2 m is out of range (the front-end ...); allowed range [0.05, 0.9] m
+    """
     lo, hi, unit, incl = RANGES[name]
-    src = np.asarray(value)
-    arr = src.astype(float)
-    if name in HIP_BOUNDED and hip_height is not None:
-        hi = min(hi, hip_height)
-    allowed = f"{'[' if incl else '('}{lo:g}, {hi:g}] {unit}"
+    above_hip = name in HIP_BOUNDED and hip_height is not None and hip_height < hi
+    if above_hip:
+        hi = hip_height
     # the ends as a leaf of this dtype stores them: a closed end given as a float32 leaf (0.01 -> 0.00999999978)
     # is the end, not below it
-    store = src.dtype if np.issubdtype(src.dtype, np.floating) else np.float64
+    dt = getattr(value, "dtype", None)
+    store = dt if dt is not None and np.issubdtype(dt, np.floating) else np.float64
     lo, hi = float(np.asarray(lo, store)), float(np.asarray(hi, store))
-    if not np.all(np.isfinite(arr)):
-        raise ParamError(f"{name} must be finite, got {arr.ravel()[~np.isfinite(arr.ravel())][0]}; "
-                         f"allowed range {allowed}")
-    bad = (arr < lo) | (arr > hi) | ((arr == lo) & (not incl))
-    if np.any(bad):
-        v = arr.ravel()[bad.ravel()][0]
-        extra = " (the front-end part would be above the hip)" if (
-            hip_height is not None and name in HIP_BOUNDED and v > hip_height) else ""
-        raise ParamError(f"{name} = {v:g} {unit} is out of range{extra}; allowed range {allowed}")
+    check_range(name, value, lo, hi, unit, low_open=not incl,
+                note=" (the front-end part would be above the hip)" if above_hip and np.any(
+                    np.asarray(value, float) > hi) else "")
 
 
 def validate(params: Params, hip_height: float | None = None) -> Params:
@@ -228,7 +229,7 @@ def validate(params: Params, hip_height: float | None = None) -> Params:
       ParamError: naming the field, the offending value and the allowed range.
     """
     for name in SCALAR_FIELDS:
-        _check_scalar(name, getattr(params, name), hip_height)
+        check_field(name, getattr(params, name), hip_height)
     for name in CURVE_FIELDS:
         curve = np.asarray(getattr(params, name), dtype=float)
         if curve.ndim < 2 or curve.shape[-2] != 2 or curve.shape[-1] < 2:

@@ -14,16 +14,16 @@ from mjxleg.model.params import Params
 from mjxleg.physics import forces as F
 
 
-def _qadr(lm: LegModel, dofs) -> np.ndarray:
+def qpos_addresses(lm: LegModel, dofs) -> np.ndarray:
     """qpos addresses of single-DOF joints given by their dof addresses."""
     return np.array([lm.mj.jnt_qposadr[lm.mj.dof_jntid[i]] for i in dofs], dtype=int)
 
 
 def _knee_qadr(lm):
-    return _qadr(lm, lm.knee_dof)
+    return qpos_addresses(lm, lm.knee_dof)
 
 
-def _condyle_pairs(lm):
+def condyle_pairs(lm):
     """The 4 condyle contact pairs of a leg: plane points and normals (tibia_1 frame) and condyle index.
 
     Order: medial-plateau, lateral-plateau, medial-eminence, lateral-eminence
@@ -74,7 +74,7 @@ def knee_force(lm: LegModel, p: Params, q):
     lg = lm.ligaments
     rest = jnp.asarray(lg.rest_length)
     stiffness = jnp.asarray(lg.stiffness) * p.lig_stiffness_scale
-    plane_local, normal_local, which = _condyle_pairs(lm)
+    plane_local, normal_local, which = condyle_pairs(lm)
     centre = jnp.asarray(lm.condyle_local)[which]
 
     def geometry(q):

@@ -21,7 +21,7 @@ from mjxleg.model.params import Params
 from mjxleg.model.scenario import Scenario
 from mjxleg.physics import forces as F
 from mjxleg.physics import fracture as fracture_lib
-from mjxleg.physics.knee import _condyle_pairs, _qadr, knee_soft_tissue
+from mjxleg.physics.knee import condyle_pairs, knee_soft_tissue, qpos_addresses
 
 if TYPE_CHECKING:
     from mujoco import mjx
@@ -58,7 +58,7 @@ class ForceState(NamedTuple):
     fracture: Any = None  # fracture.FractureState of every bone section (nlimb, 7); None: intact bones
 
 
-def _points(lm: LegModel, k: Kin, body, local):
+def attached_points(lm: LegModel, k: Kin, body, local):
     """World position and velocity of points rigidly attached to ``body`` (static or traced ids)."""
     body = jnp.asarray(body)
     R = k.xmat[body]
@@ -70,7 +70,7 @@ def _points(lm: LegModel, k: Kin, body, local):
     return p, v
 
 
-def _accumulate(nbody, k: Kin, bodies, points, forces):
+def accumulate_wrenches(nbody, k: Kin, bodies, points, forces):
     """``xfrc_applied`` (nbody, 6): the forces at ``points`` on ``bodies`` (static ids) as wrenches at
     each body's ``xipos``.  The sum per body is written out over the static rows (a scatter-add is
     a separate, slow loop on XLA:CPU)."""
@@ -82,7 +82,7 @@ def _accumulate(nbody, k: Kin, bodies, points, forces):
     return jnp.stack([sum((w[r] for r in rr[1:]), w[rr[0]]) if rr else zero for rr in rows])
 
 
-def _frontend_geometry(lm: LegModel, p: Params, veh_x):
+def frontend_geometry(lm: LegModel, p: Params, veh_x):
     """Centres (x, z) and radii of the three front-end parts, and their curves (scaled)."""
     fe_r = jnp.asarray(lm.frontend_radius)
     setback = jnp.stack([jnp.zeros_like(p.ble_setback), p.ble_setback, p.lbs_setback])
@@ -102,9 +102,9 @@ def frontend_penetration(lm: LegModel, k: Kin, p: Params, veh_x):
     Returns:
       (pen (3, nc), closest points (3, nc, 3), push normals (3, nc, 2) in x-z, curves, force scales).
     """
-    a, va = _points(lm, k, lm.contact_body, lm.contact_a)
-    b, _ = _points(lm, k, lm.contact_body, lm.contact_b)
-    centre, fe_r, curves, scale = _frontend_geometry(lm, p, veh_x)
+    a, va = attached_points(lm, k, lm.contact_body, lm.contact_a)
+    b, _ = attached_points(lm, k, lm.contact_body, lm.contact_b)
+    centre, fe_r, curves, scale = frontend_geometry(lm, p, veh_x)
     t, q, sep = jax.vmap(lambda c: jax.vmap(F.closest_point_xz, in_axes=(0, 0, None))(a, b, c))(centre)
     pen, n2 = F.part_penetration(sep, jnp.asarray(lm.contact_radius)[None, :] + fe_r[:, None])
     return pen, q, n2, curves, scale
@@ -113,7 +113,7 @@ def frontend_penetration(lm: LegModel, k: Kin, p: Params, veh_x):
 def _ground_contact(lm: LegModel, k: Kin, p: Params, body, local, radius, surface_vx=0.0):
     """Penalty contact and regularised friction of spheres on the ground z = 0, or on a plate at
     z = 0 moving in x at ``surface_vx``: (points, forces on the spheres)."""
-    fp, fv = _points(lm, k, body, local)
+    fp, fv = attached_points(lm, k, body, local)
     gpen = radius - fp[:, 2]
     gn = F.penalty_contact(gpen, -fv[:, 2], float(C.GROUND_STIFFNESS), float(C.GROUND_DAMPING))
     vt_g = (fv - jnp.stack([surface_vx, 0.0 * surface_vx, 0.0 * surface_vx])) * jnp.array([1.0, 1.0, 0.0])
@@ -132,8 +132,8 @@ def limb_forces(lm: LegModel, limb, p: Params, k: Kin, peak_prev, dtype, alpha=1
     nlig = len(limb.lig_tendon)
     # --- ligaments
     lg = lm.ligaments
-    pf, vf = _points(lm, k, np.full(nlig, limb.lig_femur_body), limb.lig_femur_local)
-    pt, vt = _points(lm, k, np.full(nlig, limb.lig_tibia_body), limb.lig_tibia_local)
+    pf, vf = attached_points(lm, k, np.full(nlig, limb.lig_femur_body), limb.lig_femur_local)
+    pt, vt = attached_points(lm, k, np.full(nlig, limb.lig_tibia_body), limb.lig_tibia_local)
     dvec = pt - pf
     length = F.safe_norm(dvec)
     u = dvec / jnp.maximum(length, 1e-9)[:, None]
@@ -149,16 +149,16 @@ def limb_forces(lm: LegModel, limb, p: Params, k: Kin, peak_prev, dtype, alpha=1
     frc += [tension[:, None] * u, -tension[:, None] * u]
 
     # --- condyles on the tibial plateau and the eminence planes
-    cf, _ = _points(lm, k, np.full(2, limb.lig_femur_body), limb.condyle_local)
+    cf, _ = attached_points(lm, k, np.full(2, limb.lig_femur_body), limb.condyle_local)
     Rt = k.xmat[limb.lig_tibia_body]
-    plane_local, normal_local, which = _condyle_pairs(limb)
+    plane_local, normal_local, which = condyle_pairs(limb)
     ppt = k.xpos[limb.lig_tibia_body] + plane_local @ Rt.T
     nrm = normal_local @ Rt.T
     centre = cf[which]
     pen = limb.condyle_radius - F.dot_last(centre - ppt, nrm)
     cpt = centre - limb.condyle_radius * nrm
-    _, vc_f = _points(lm, k, np.full(4, limb.lig_femur_body), _to_local(k, limb.lig_femur_body, cpt))
-    _, vc_t = _points(lm, k, np.full(4, limb.lig_tibia_body), _to_local(k, limb.lig_tibia_body, cpt))
+    _, vc_f = attached_points(lm, k, np.full(4, limb.lig_femur_body), _to_local(k, limb.lig_femur_body, cpt))
+    _, vc_t = attached_points(lm, k, np.full(4, limb.lig_tibia_body), _to_local(k, limb.lig_tibia_body, cpt))
     pen_rate = -F.dot_last(vc_f - vc_t, nrm)
     fn = F.penalty_contact(pen, pen_rate, p.condyle_stiffness, p.condyle_damping)
     bodies += [np.full(4, limb.lig_femur_body), np.full(4, limb.lig_tibia_body)]
@@ -167,17 +167,17 @@ def limb_forces(lm: LegModel, limb, p: Params, k: Kin, peak_prev, dtype, alpha=1
 
     # --- bone bending hinges: seed 000's fracturable joints (alpha = 1 while intact)
     dofs, gen = [], []
-    ang, rate = k.qpos[_qadr(lm, limb.bend_dof)], k.qvel[limb.bend_dof]
+    ang, rate = k.qpos[qpos_addresses(lm, limb.bend_dof)], k.qvel[limb.bend_dof]
     moment = F.bending_moment(ang, rate, jnp.asarray(limb.bend_stiffness) * p.bone_stiffness_scale,
                               jnp.asarray(limb.bend_damping) * jnp.sqrt(p.bone_stiffness_scale), alpha)
     dofs.append(limb.bend_dof)
     gen.append(-moment)
     # --- passive knee and ankle
-    kq = _qadr(lm, limb.knee_dof)
+    kq = qpos_addresses(lm, limb.knee_dof)
     dofs.append(limb.knee_dof)
     gen.append(knee_soft_tissue(k.qpos[kq], k.qvel[limb.knee_dof]))
     if len(limb.ankle_dof):
-        aq = _qadr(lm, limb.ankle_dof)
+        aq = qpos_addresses(lm, limb.ankle_dof)
         dofs.append(limb.ankle_dof)
         gen.append(-float(C.ANKLE_STIFFNESS) * k.qpos[aq] - float(C.ANKLE_DAMPING) * k.qvel[limb.ankle_dof])
     aux = dict(lig_length=length, lig_strain=strain, lig_peak_strain=peak, lig_damage=damage, lig_force=tension,
@@ -214,7 +214,7 @@ def custom_forces(lm: LegModel, sc: Scenario, p: Params, k: Kin, fs: ForceState)
     pen_fe, q, n2, curves, scale = frontend_penetration(lm, k, p, fs.veh_x)
     nc = len(lm.contact_body)
     seg_body = np.broadcast_to(lm.contact_body, (3, nc))
-    _, vq = _points(lm, k, seg_body, _to_local(k, seg_body, q))
+    _, vq = attached_points(lm, k, seg_body, _to_local(k, seg_body, q))
     n3 = jnp.stack([n2[..., 0], jnp.zeros_like(n2[..., 0]), n2[..., 1]], -1)
     vrel = vq - jnp.stack([fs.veh_v, 0.0 * fs.veh_v, 0.0 * fs.veh_v])
     pen_rate_fe = -F.dot_last(vrel, n3)
@@ -255,17 +255,17 @@ def custom_forces(lm: LegModel, sc: Scenario, p: Params, k: Kin, fs: ForceState)
         bodies += [np.full(4, lm.foot_body), np.full(4, lm.plate_body)]
         pts += [gp, gp]
         frc += [gf, -p.plate_free * gf]
-        sp, _ = _points(lm, k, lm.support_body, lm.support_local)
+        sp, _ = attached_points(lm, k, lm.support_body, lm.support_local)
         comp = p.support_stiffness * (sp[:, 0] - jnp.asarray(lm.support_x0, dtype))  # compressive force, N
         bodies.append(lm.support_body)
         pts.append(sp)
         frc.append(jnp.stack([-comp, 0.0 * comp, 0.0 * comp], -1))
-        mp, _ = _points(lm, k, lm.marker_body, lm.marker_local)
-        rig = dict(support_force=comp, marker_pos=mp, plate_x=k.qpos[_qadr(lm, [lm.plate_dof])[0]])
+        mp, _ = attached_points(lm, k, lm.marker_body, lm.marker_local)
+        rig = dict(support_force=comp, marker_pos=mp, plate_x=k.qpos[qpos_addresses(lm, [lm.plate_dof])[0]])
 
     # --- full body: passive hips, lumbar spine and neck; pelvis, torso and head on the bonnet top
     if len(lm.passive_dof):
-        pq = _qadr(lm, lm.passive_dof)
+        pq = qpos_addresses(lm, lm.passive_dof)
         qfrc = qfrc.at[lm.passive_dof].add(-jnp.asarray(lm.passive_stiffness) * k.qpos[pq]
                                            - jnp.asarray(lm.passive_damping) * k.qvel[lm.passive_dof])
     if len(lm.bonnet_body):
@@ -275,7 +275,7 @@ def custom_forces(lm: LegModel, sc: Scenario, p: Params, k: Kin, fs: ForceState)
         frc.append(bf)
         veh_force_x = veh_force_x - jnp.sum(bf[:, 0])
 
-    xfrc = _accumulate(nbody, k, np.concatenate(bodies), jnp.concatenate(pts), jnp.concatenate(frc))
+    xfrc = accumulate_wrenches(nbody, k, np.concatenate(bodies), jnp.concatenate(pts), jnp.concatenate(frc))
     la = limb_aux[0]
     aux = dict(la, part_force=part_force, fe_pen=pen_fe, fe_pen_max=pen_max, veh_force_x=veh_force_x,
                lig_peak_strain=jnp.stack([a["lig_peak_strain"] for a in limb_aux]),
@@ -292,7 +292,7 @@ def bonnet_contact(lm: LegModel, k: Kin, p: Params, fs: ForceState):
     ``BONNET_DEPTH`` below the surface is pushed up by a linear penalty with damping, with
     car-front friction (constants: ASSUMPTION values).  Returns (contact points, forces).
     """
-    bp, bv = _points(lm, k, lm.bonnet_body, lm.bonnet_local)
+    bp, bv = attached_points(lm, k, lm.bonnet_body, lm.bonnet_local)
     r_ble = jnp.asarray(lm.frontend_radius)[1]
     x_edge = fs.veh_x - p.ble_setback - r_ble
     z_top = p.ble_height + r_ble

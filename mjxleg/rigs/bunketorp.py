@@ -39,7 +39,7 @@ import numpy as np
 import pandas as pd
 
 from mjxleg import constants as C
-from mjxleg.errors import ParamError
+from mjxleg.errors import ParamError, check_range
 from mjxleg.model import data
 from mjxleg.model import params as P
 from mjxleg.model.scenario import Scenario
@@ -253,20 +253,14 @@ if _raw_hood_edge_thigh_curve().shape[1] > CURVE_POINTS:   # pragma: no cover - 
 def bumper_leg_curve(bumper_type: str, force_scale: float = 1.0, stroke_scale: float = 1.0) -> np.ndarray:
     """Bumper ``bumper_type`` (its structure scaled, :func:`characteristic`) in series with the 10 mm leg layer,
     on ``CURVE_POINTS`` points, float64."""
-    f = _check_fit_value(FORCE_SCALE, force_scale)
-    s = _check_fit_value(STROKE_SCALE, stroke_scale)
+    f = _fit_value(FORCE_SCALE, force_scale)
+    s = _fit_value(STROKE_SCALE, stroke_scale)
     return np.asarray(characteristic(structure_curve(bumper_type), f, s), float)
 
 
-def _check_fit_value(name: str, value) -> float:
-    lo, hi = FIT_BOUNDS[name]
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ParamError(f"{name} must be a number in [{lo:g}, {hi:g}], got {value!r}") from None
-    if not (math.isfinite(v) and lo <= v <= hi):
-        raise ParamError(f"{name} = {v:g} is out of range; allowed range [{lo:g}, {hi:g}]")
-    return v
+def _fit_value(name: str, value) -> float:
+    """A fitted scale as a float, checked against ``FIT_BOUNDS`` by ``errors.check_range``."""
+    return float(check_range(name, value, *FIT_BOUNDS[name]))
 
 
 def hood_edge_thigh_curve() -> np.ndarray:
@@ -330,8 +324,8 @@ def _fit_of(fit: Fit | None, bumper_type: str) -> tuple[float, float]:
     bad = [k for k in row if k not in FIT_BOUNDS]
     if bad:
         raise ParamError(f"fit[{bumper_type!r}]: unknown parameter {bad[0]!r}; known: {', '.join(FIT_BOUNDS)}")
-    return (_check_fit_value(FORCE_SCALE, row.get(FORCE_SCALE, 1.0)),
-            _check_fit_value(STROKE_SCALE, row.get(STROKE_SCALE, 1.0)))
+    return (_fit_value(FORCE_SCALE, row.get(FORCE_SCALE, 1.0)),
+            _fit_value(STROKE_SCALE, row.get(STROKE_SCALE, 1.0)))
 
 
 def configuration_params(name: str, force_scale: float = 1.0, stroke_scale: float = 1.0, **overrides) -> P.Params:
@@ -546,7 +540,7 @@ def fitted_characteristics(path: str | Path | None = None) -> dict[str, dict[str
     if missing:
         raise ParamError(f"{f} has no fitted scales for bumper type {missing[0]!r}")
     df = df.set_index("bumper_type")
-    return {t: {n: _check_fit_value(n, df.loc[t, n] if n in df.columns else 1.0) for n in FIT_BOUNDS}
+    return {t: {n: _fit_value(n, df.loc[t, n] if n in df.columns else 1.0) for n in FIT_BOUNDS}
             for t in BUMPER_TYPES}
 
 

@@ -52,12 +52,12 @@ import numpy as np
 import pandas as pd
 
 from mjxleg import constants as C
-from mjxleg.errors import ParamError
+from mjxleg.errors import ParamError, check_range
 from mjxleg.injury import criteria
 from mjxleg.injury import metrics as M
 from mjxleg.model import params as P
 from mjxleg.physics import forces as F
-from mjxleg.physics.loads import Kin, _accumulate, _frontend_geometry, _points, kin_from_mjx
+from mjxleg.physics.loads import Kin, accumulate_wrenches, attached_points, frontend_geometry, kin_from_mjx
 from mjxleg.rollout import loop, reference
 from mjxleg.rollout.engine import import_mjx
 from mjxleg.rollout.step import mjx_step
@@ -191,7 +191,7 @@ def knee_qfrc(lf: Legform, qpos, qvel, **damping):
 
 def contact_curves(p: P.Params):
     """The three front-end characteristics (stiffness-scaled) in series with the flesh, (3, 2, n)."""
-    _, _, curves, scale = _frontend_geometry(types.SimpleNamespace(frontend_radius=jnp.zeros(3)), p, 0.0)
+    _, _, curves, scale = frontend_geometry(types.SimpleNamespace(frontend_radius=jnp.zeros(3)), p, 0.0)
     flesh = jnp.asarray(FLESH_CURVE, curves.dtype)
     return jax.vmap(lambda cv, s: F.series_curve(jnp.stack([cv[0], cv[1] * s]), flesh))(curves, scale)
 
@@ -203,9 +203,9 @@ def _contact(lf: Legform, k: Kin, p: P.Params, veh_x, fe_radius):
     alone let the rigid 13.4 kg legform pass through the Shape-1 bumper at 40 km/h; the force vanished at
     116 mm).  Returns (pen, points, normals (3, 2, 2)).
     """
-    a, _ = _points(lf, k, lf.contact_body, lf.contact_a)
-    b, _ = _points(lf, k, lf.contact_body, lf.contact_b)
-    centre, fe_r, _, _ = _frontend_geometry(types.SimpleNamespace(frontend_radius=fe_radius), p, veh_x)
+    a, _ = attached_points(lf, k, lf.contact_body, lf.contact_a)
+    b, _ = attached_points(lf, k, lf.contact_body, lf.contact_b)
+    centre, fe_r, _, _ = frontend_geometry(types.SimpleNamespace(frontend_radius=fe_radius), p, veh_x)
     t, q, sep = jax.vmap(lambda c: jax.vmap(F.closest_point_xz, in_axes=(0, 0, None))(a, b, c))(centre)
     pen, normal = F.part_penetration(sep, jnp.asarray(lf.contact_radius)[None, :] + fe_r[:, None])
     return pen, q, normal
@@ -234,7 +234,7 @@ def custom_forces(lf: Legform, p: P.Params, k: Kin, pen_max, veh_x, fe_radius, c
     seg_body = np.broadcast_to(lf.contact_body, (3, 2))
     R = k.xmat[seg_body]
     local = jnp.einsum("...ji,...j->...i", R, q - k.xpos[seg_body])
-    _, vq = _points(lf, k, seg_body, local)
+    _, vq = attached_points(lf, k, seg_body, local)
     n3 = jnp.stack([n2[..., 0], jnp.zeros_like(n2[..., 0]), n2[..., 1]], -1)
     pen_rate = -jnp.sum(vq * n3, -1)                                   # the front-end stands still
     pen_max_new = jnp.maximum(pen_max, pen)
@@ -244,7 +244,7 @@ def custom_forces(lf: Legform, p: P.Params, k: Kin, pen_max, veh_x, fe_radius, c
     vt = vq - jnp.sum(vq * n3, -1, keepdims=True) * n3
     ft = F.regularized_friction(vt, fn, p.car_friction, float(C.FRICTION_VEL_EPS))
     f_leg = fn[..., None] * n3 + ft
-    xfrc = _accumulate(lf.mj.nbody, k, seg_body.reshape(-1), q.reshape(-1, 3), f_leg.reshape(-1, 3))
+    xfrc = accumulate_wrenches(lf.mj.nbody, k, seg_body.reshape(-1), q.reshape(-1, 3), f_leg.reshape(-1, 3))
     aux = dict(pen=pen, pen_max=pen_max_new, part_force=F.safe_norm(jnp.sum(f_leg, axis=1)))
     return qfrc, xfrc, aux
 
@@ -263,7 +263,7 @@ class Carry(NamedTuple):
 
 def accelerometer(lf: Legform, k: Kin):
     """World velocity (3,) of the accelerometer and the tibia's x axis (3,) (its sensitive axis)."""
-    _, v = _points(lf, k, lf.tibia_body, jnp.asarray(lf.accel_local, k.xpos.dtype))
+    _, v = attached_points(lf, k, lf.tibia_body, jnp.asarray(lf.accel_local, k.xpos.dtype))
     return v, k.xmat[lf.tibia_body][:, 0]
 
 
@@ -349,20 +349,8 @@ def _program(timestep: float, nstep: int, fe_radius: tuple, record: bool = False
     return loop.compiled(rig(timestep, nstep, fe_radius, record))
 
 
-def _check_range(name: str, value, lo: float, hi: float, unit: str, low_open: bool = False) -> np.ndarray:
-    try:
-        arr = np.atleast_1d(np.asarray(value, dtype=float))
-    except (TypeError, ValueError):
-        raise ParamError(f"{name} must be a number or an array of numbers, got {value!r}") from None
-    allowed = f"{'(' if low_open else '['}{lo:g}, {hi:g}] {unit}"
-    if arr.size == 0:
-        raise ParamError(f"{name} is empty; allowed range {allowed}")
-    if not np.all(np.isfinite(arr)):
-        raise ParamError(f"{name} must be finite, got {arr[~np.isfinite(arr)][0]}; allowed range {allowed}")
-    bad = (arr > hi) | ((arr <= lo) if low_open else (arr < lo))
-    if np.any(bad):
-        raise ParamError(f"{name} = {arr[bad][0]:g} {unit} is out of range; allowed range {allowed}")
-    return arr
+def _checked_1d(name: str, value, lo: float, hi: float, unit: str, low_open: bool = False) -> np.ndarray:
+    return np.atleast_1d(check_range(name, value, lo, hi, unit, low_open=low_open, dtype=float))
 
 
 def _batch(frontend: str, variants, speed) -> P.Params:
@@ -373,12 +361,12 @@ def _batch(frontend: str, variants, speed) -> P.Params:
     else:
         base = P.default_params(frontend)
         heights = (np.atleast_1d(float(base.bumper_height)) if variants is None
-                   else _check_range("bumper_height", variants, BUMPER_HEIGHT_LOW, 1.5, "m"))
+                   else _checked_1d("bumper_height", variants, BUMPER_HEIGHT_LOW, 1.5, "m"))
         pb = P.broadcast(base, len(heights)).replace(bumper_height=heights)
     n = np.shape(pb.speed)[0]
     if speed is not None:
         lo, hi, unit, incl = P.RANGES["speed"]
-        s = _check_range("speed", speed, lo, hi, unit, low_open=not incl)
+        s = _checked_1d("speed", speed, lo, hi, unit, low_open=not incl)
         if s.size not in (1, n):
             raise ParamError(f"speed must be a scalar or have one value per variant ({n}), got {s.size}")
         pb = pb.replace(speed=np.broadcast_to(s, (n,)))
@@ -415,16 +403,16 @@ def simulate(frontend: str = "shape1", variants: Sequence[float] | P.Params | No
     """
     if frontend not in C.FRONTENDS:
         raise ParamError(f"frontend must be one of {sorted(C.FRONTENDS)}, got {frontend!r}")
-    dur = float(_check_range("duration", duration, *DURATION_RANGE)[0])
-    dt = float(_check_range("timestep", timestep, *TIMESTEP_RANGE)[0])
-    kh = _check_range("knee_height", knee_height, *KNEE_HEIGHT_RANGE)
+    dur = float(_checked_1d("duration", duration, *DURATION_RANGE)[0])
+    dt = float(_checked_1d("timestep", timestep, *TIMESTEP_RANGE)[0])
+    kh = _checked_1d("knee_height", knee_height, *KNEE_HEIGHT_RANGE)
     if kh.size != 1:
         raise ParamError(f"knee_height must be a scalar, got {kh.size} values")
     kh = float(kh[0])
     pb = _batch(frontend, variants, speed)
     top = kh + FEMUR_LENGTH
-    _check_range("bumper_height", pb.bumper_height, BUMPER_HEIGHT_LOW, top, "m (the top of the legform)")
-    _check_range("lbs_height", pb.lbs_height, P.RANGES["lbs_height"][0], top, "m (the top of the legform)")
+    _checked_1d("bumper_height", pb.bumper_height, BUMPER_HEIGHT_LOW, top, "m (the top of the legform)")
+    _checked_1d("lbs_height", pb.lbs_height, P.RANGES["lbs_height"][0], top, "m (the top of the legform)")
     P.validate(pb)
     n = int(np.shape(pb.speed)[0])
     nstep = max(int(round(dur / dt)), 1)

@@ -31,8 +31,8 @@ from mjxleg.model.scenario import Scenario
 from mjxleg.physics import dynamics
 from mjxleg.physics import forces as F
 from mjxleg.physics import fracture as fracture_lib
-from mjxleg.physics.knee import _qadr, settle_knee
-from mjxleg.physics.loads import ForceState, Kin, _points, custom_forces, frontend_penetration, kin_from_mjx
+from mjxleg.physics.knee import qpos_addresses, settle_knee
+from mjxleg.physics.loads import ForceState, Kin, attached_points, custom_forces, frontend_penetration, kin_from_mjx
 from mjxleg.rollout import loop
 from mjxleg.rollout.engine import import_mjx
 
@@ -99,7 +99,7 @@ def initial_carry(lm: LegModel, sc: Scenario, m, p: Params) -> Carry:
     q_knee = settle_knee(lm, p).astype(d.qpos.dtype)
     # every leg has the same knee equilibrium (the right leg's joint axes are mirrored, model._limb_xml)
     for limb in lm.limbs:
-        d = d.replace(qpos=d.qpos.at[_qadr(lm, limb.knee_dof)].set(q_knee))
+        d = d.replace(qpos=d.qpos.at[qpos_addresses(lm, limb.knee_dof)].set(q_knee))
     dtype = d.qpos.dtype
     if sc.setup == "isolated":
         d = d.replace(qvel=d.qvel.at[0].set(-p.speed))
@@ -117,8 +117,8 @@ def initial_carry(lm: LegModel, sc: Scenario, m, p: Params) -> Carry:
     veh_x0 = -(jnp.max(pen0) + float(C.INITIAL_GAP))
     l_init_all = []
     for limb in lm.limbs:
-        pf, _ = _points(lm, k, np.full(lm.nlig, limb.lig_femur_body), limb.lig_femur_local)
-        pt, _ = _points(lm, k, np.full(lm.nlig, limb.lig_tibia_body), limb.lig_tibia_local)
+        pf, _ = attached_points(lm, k, np.full(lm.nlig, limb.lig_femur_body), limb.lig_femur_local)
+        pt, _ = attached_points(lm, k, np.full(lm.nlig, limb.lig_tibia_body), limb.lig_tibia_local)
         l_init_all.append(F.safe_norm(pt - pf))
     strain_all = jnp.stack(l_init_all) / jnp.asarray(lm.ligaments.rest_length, dtype) - 1.0
     l_init, strain0 = l_init_all[0], strain_all[0]
@@ -133,12 +133,12 @@ def initial_carry(lm: LegModel, sc: Scenario, m, p: Params) -> Carry:
                 part_force=jnp.full(3, ninf, dtype), rupture_time=jnp.zeros(lm.nlig, dtype))
     marker0 = jnp.zeros((3, 3), dtype)
     if lm.body == "kajzer":
-        marker0, _ = _points(lm, k, lm.marker_body, lm.marker_local)
+        marker0, _ = attached_points(lm, k, lm.marker_body, lm.marker_local)
         peaks.update(rig_shear=jnp.full((), -jnp.inf, dtype), rig_bending=jnp.full((), -jnp.inf, dtype),
                      rig_bending_min=jnp.full((), jnp.inf, dtype), support_force=jnp.full(2, -jnp.inf, dtype))
         soft["support_force"] = jnp.full((), ninf, dtype)
     body, local = _impact_point(lm, p)
-    _, v0 = _points(lm, k, body, local)
+    _, v0 = attached_points(lm, k, body, local)
     return Carry(d, fs, peaks, soft, v0, jnp.full(lm.nlig, jnp.inf, dtype), l_init, jnp.zeros((), jnp.int32),
                  jnp.zeros(sc.nstep, dtype), marker0)
 
@@ -211,7 +211,7 @@ def make_step(lm: LegModel, sc: Scenario, m, p: Params):
     def step(c: Carry, _):
         t = c.d.time
         d, fs, aux, k = physics_step(lm, sc, m, p, c.d, c.fs)
-        _, v_imp = _points(lm, k, body_imp, local_imp)
+        _, v_imp = attached_points(lm, k, body_imp, local_imp)
         acc_x = M.acceleration(v_imp[0], c.prev_v[0], dt)
         elong = aux["lig_length"] - c.lig_l_init
         damage_prev = F.rupture_damage(c.fs.lig_peak_strain[0], p.lig_rupture_strain, p.damage_width)

@@ -18,7 +18,7 @@ from mjxleg.sweeps import results
 # ----------------------------------------------------------------------------------------------
 # Plans: a grid of SI parameter columns
 # ----------------------------------------------------------------------------------------------
-def _grid_columns(grid) -> dict[str, np.ndarray]:
+def grid_columns(grid) -> dict[str, np.ndarray]:
     """The columns of a grid (DataFrame or dict of equal-length arrays), names and lengths checked."""
     if isinstance(grid, pd.DataFrame):
         cols = {c: grid[c].to_numpy() for c in grid.columns}
@@ -40,7 +40,7 @@ def _grid_columns(grid) -> dict[str, np.ndarray]:
     return cols
 
 
-def _float_columns(cols: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+def float_columns(cols: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
     out = {}
     for k, v in cols.items():
         try:
@@ -50,14 +50,14 @@ def _float_columns(cols: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
     return out
 
 
-def _check_plan(scenario: Scenario, cols: Mapping[str, np.ndarray], base: P.Params) -> None:
+def check_plan(scenario: Scenario, cols: Mapping[str, np.ndarray], base: P.Params) -> None:
     """Validate a whole plan without building its batch: each varying column and the base."""
     P.validate(dataclasses.replace(base, **cols), scenario.hip_height)
 
 
 def grid_to_params(scenario: Scenario, grid, base: P.Params | None = None) -> tuple[P.Params, int]:
     """A batched Params from a DataFrame or dict of equal-length arrays (SI parameter names)."""
-    cols = _grid_columns(grid)
+    cols = grid_columns(grid)
     n = len(next(iter(cols.values())))
     base = base if base is not None else P.default_params(scenario.frontend, scenario.param_set)
     batch = P.broadcast(base, n)
@@ -102,7 +102,7 @@ def run_chunk(scenario: Scenario, columns: Mapping[str, np.ndarray], base: P.Par
     return df, hist
 
 
-def _local_chunks(scenario, cols, base, chunk_size, todo) -> Iterator:
+def local_chunks(scenario, cols, base, chunk_size, todo) -> Iterator:
     for ci, lo, hi in todo:
         df, hist = run_chunk(scenario, {k: v[lo:hi] for k, v in cols.items()}, base, chunk_size, lo)
         yield ci, df, hist

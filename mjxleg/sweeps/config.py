@@ -375,7 +375,7 @@ class _Validator:
             raise self.err(f"{self.where(table, key)}{what} = {v!r} has the wrong type ({_type_name(v)}); expected a "
                            f"number in {_allowed_param(key, self.hip)}", table, key, v)
         try:
-            P._check_scalar(key, float(v), self.hip)
+            P.check_field(key, float(v), self.hip)
         except ParamError as e:
             raise self.err(f"{self.where(table, key)}{what}: {e}", table, key, v) from None
         return float(v)

@@ -13,8 +13,8 @@ from mjxleg.errors import ParamError
 from mjxleg.model import params as P
 from mjxleg.model.scenario import Scenario
 from mjxleg.sweeps import config as config_lib
-from mjxleg.sweeps.chunks import _check_plan, _float_columns, _grid_columns, _local_chunks
-from mjxleg.sweeps.store import _plan_fingerprint, _SweepDir
+from mjxleg.sweeps.chunks import check_plan, float_columns, grid_columns, local_chunks
+from mjxleg.sweeps.store import SweepDir, plan_fingerprint
 
 
 # ----------------------------------------------------------------------------------------------
@@ -68,19 +68,19 @@ def sweep(scenario: Scenario | None, grid, *, chunk_size: int = DEFAULT_CHUNK, b
     scenario = scenario or Scenario()
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
         raise ParamError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
-    cols = _grid_columns(grid)
+    cols = grid_columns(grid)
     base = base if base is not None else P.default_params(scenario.frontend, scenario.param_set)
-    cols = _float_columns(cols)
-    _check_plan(scenario, cols, base)
+    cols = float_columns(cols)
+    check_plan(scenario, cols, base)
     base = jax.tree_util.tree_map(np.asarray, base)
     n = len(next(iter(cols.values())))
     nchunk = -(-n // chunk_size)
     spans = [(ci, ci * chunk_size, min((ci + 1) * chunk_size, n)) for ci in range(nchunk)]
 
-    store = _SweepDir(out_dir, bool(scenario.record)) if out_dir is not None else None
+    store = SweepDir(out_dir, bool(scenario.record)) if out_dir is not None else None
     executor = "in-process" if client is None else f"dask {getattr(client.scheduler, 'address', client)}"
     if store is not None:
-        store.open(_plan_fingerprint(scenario, cols, base, chunk_size), config, executor)
+        store.open(plan_fingerprint(scenario, cols, base, chunk_size), config, executor)
     frames: dict[int, pd.DataFrame] = {}
     counts: dict[str, int] = {}
     try:
@@ -101,7 +101,7 @@ def sweep(scenario: Scenario | None, grid, *, chunk_size: int = DEFAULT_CHUNK, b
         bar = tqdm(total=n, initial=done, unit="variant", desc="mjxleg sweep", file=sys.stderr,
                    disable=None if progress else True, dynamic_ncols=True, smoothing=0.05)
         if client is None:
-            results_it = _local_chunks(scenario, cols, base, chunk_size, todo)
+            results_it = local_chunks(scenario, cols, base, chunk_size, todo)
         else:
             from mjxleg.sweeps import distributed
             results_it = distributed.map_chunks(client, scenario, cols, base, chunk_size, todo)

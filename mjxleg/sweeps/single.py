@@ -33,7 +33,7 @@ class SimResult:
         return self.row["status"]
 
 
-def _params_from(scenario: Scenario, params: P.Params | Mapping[str, Any] | None, overrides) -> P.Params:
+def params_from(scenario: Scenario, params: P.Params | Mapping[str, Any] | None, overrides) -> P.Params:
     p = P.from_spec(scenario.frontend, params, "params", scenario.param_set)
     if overrides:
         p = p.replace(**overrides)
@@ -59,7 +59,7 @@ def simulate(scenario: Scenario | None = None, params=None, **overrides) -> SimR
       >>> r.row["femur_mid_moment_Nm"]                           # doctest: +SKIP
     """
     scenario = scenario or Scenario()
-    p = _params_from(scenario, params, overrides)
+    p = params_from(scenario, params, overrides)
     fn = rollout.compiled_rollout(scenario)
     batch = P.broadcast(p, 1)
     metrics, recs = fn(batch)

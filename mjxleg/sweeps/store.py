@@ -62,7 +62,7 @@ def git_revision() -> tuple[str | None, bool | None]:
         return None, None
 
 
-def _plan_fingerprint(scenario: Scenario, cols: Mapping[str, np.ndarray], base: P.Params, chunk_size: int) -> dict:
+def plan_fingerprint(scenario: Scenario, cols: Mapping[str, np.ndarray], base: P.Params, chunk_size: int) -> dict:
     h = hashlib.sha256()
     for k in sorted(cols):
         h.update(k.encode())
@@ -124,7 +124,7 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
-class _SweepDir:
+class SweepDir:
     """The on-disk layout of a persisted sweep (see ``sweep``)."""
 
     def __init__(self, out_dir: str | Path, record: bool):

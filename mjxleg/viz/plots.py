@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from mjxleg.errors import ParamError
+from mjxleg.errors import ParamError, check_range
 from mjxleg.rigs.buttock import MEAN_COLUMN, RELERR_PREFIX  # the columns buttock.relative_errors writes
 
 CORRIDOR_COLUMNS = ("time_s", "lower", "upper")
@@ -172,15 +172,10 @@ def _check_columns(df: pd.DataFrame, arg: str = "df", **columns) -> None:
             raise ParamError(f"{argname}: column {col!r} not in the DataFrame {arg}; columns: {listed}")
 
 
-def _numeric(df: pd.DataFrame, col, argname: str, *, finite: bool) -> np.ndarray:
-    try:
-        v = df[col].to_numpy(dtype=float)
-    except (TypeError, ValueError) as e:
-        raise ParamError(f"{argname}: column {col!r} must be numeric ({e})") from None
-    if finite and not np.all(np.isfinite(v)):
-        bad = int(np.sum(~np.isfinite(v)))
-        raise ParamError(f"{argname}: column {col!r} has {bad} non-finite value(s); coordinates must be finite")
-    return v
+def _column(df: pd.DataFrame, col, argname: str, *, finite: bool) -> np.ndarray:
+    """Column ``col`` of ``df`` as float64, checked by ``errors.check_range`` (finite only if ``finite``)."""
+    return check_range(f"{argname}: column {col!r}", df[col].to_numpy(), finite=finite, dtype=float,
+                       allow_empty=True)
 
 
 def _check_no_duplicates(df: pd.DataFrame, keys: dict) -> None:
@@ -354,13 +349,13 @@ def peak_vs_param(df: pd.DataFrame, x: str, y: str, *, group: str | None = None,
     """
     _check_frame(df)
     _check_columns(df, x=x, y=y, group=group)
-    _numeric(df, x, "x", finite=False)
-    _numeric(df, y, "y", finite=False)
+    _column(df, x, "x", finite=False)
+    _column(df, y, "y", finite=False)
     if reference is not None:
         _check_frame(reference, "reference")
         _check_columns(reference, "reference", x=x, y=y)
-        _numeric(reference, x, "x", finite=False)
-        _numeric(reference, y, "y", finite=False)
+        _column(reference, x, "x", finite=False)
+        _column(reference, y, "y", finite=False)
     if group is not None:
         _check_keys(df, {"group": group})
 
@@ -423,7 +418,7 @@ def relerr_heatmap(df: pd.DataFrame, row: str, col: str, value: str = MEAN_COLUM
         raise ParamError(f"row and col must be different columns, got {row!r} for both")
     _check_keys(df, {"row": row, "col": col})
     _check_no_duplicates(df, {"row": row, "col": col})
-    _numeric(df, value, "value", finite=False)
+    _column(df, value, "value", finite=False)
     cm = _cmap(cmap)
 
     table = df.pivot(index=row, columns=col, values=value).sort_index(axis=0).sort_index(axis=1)
@@ -488,10 +483,10 @@ def risk_map(df: pd.DataFrame, x: str, y: str, value: str, *, threshold: float |
     _check_columns(df, x=x, y=y, value=value)
     if x == y:
         raise ParamError(f"x and y must be different columns, got {x!r} for both")
-    xs = _numeric(df, x, "x", finite=True)
-    ys = _numeric(df, y, "y", finite=True)
+    xs = _column(df, x, "x", finite=True)
+    ys = _column(df, y, "y", finite=True)
     f = _display_factor(value)
-    zs = _numeric(df, value, "value", finite=False) * f
+    zs = _column(df, value, "value", finite=False) * f
     _check_no_duplicates(df, {"x": x, "y": y})
     if threshold is not None and not (isinstance(threshold, (int, float, np.number)) and math.isfinite(threshold)):
         raise ParamError(f"threshold must be a finite number or None, got {threshold!r}")

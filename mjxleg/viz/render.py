@@ -85,7 +85,7 @@ def trajectory(scenario: Scenario | None = None, params=None, *, frame_interval:
     every = max(1, int(round(frame_interval / scenario.timestep)))
     record = tuple(dict.fromkeys((*scenario.record, "qpos", "vehicle_x")))
     sc = dataclasses.replace(scenario, record=record, record_every=every)
-    p = single._params_from(sc, params, overrides)
+    p = single.params_from(sc, params, overrides)
     r = single.simulate(sc, p)
     return Trajectory(sc, p, np.asarray(r.records["time"], float), np.asarray(r.records["qpos"], float),
                       np.asarray(r.records["vehicle_x"], float), r.row, r.records)
