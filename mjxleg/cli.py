@@ -19,18 +19,12 @@ import time
 
 from mjxleg.errors import ParamError
 
-# Commands after which the ``mjxleg`` script leaves with ``os._exit`` once its output is flushed.  The
-# interpreter's own teardown then takes 1.3-1.5 s (measured after a warm ``mjxleg run quickstart`` on this
-# 2-core machine: destroying the loaded XLA executables and jax's objects), and does nothing a study needs:
-# its files are closed and both caches are written before it returns.
+# Commands after which the ``mjxleg`` script leaves with ``os._exit`` once its output is flushed: the interpreter's
+# teardown writes nothing a study needs and costs seconds (docs/performance.md#measurements-behind-the-code).
 FAST_EXIT_COMMANDS = ("run",)
-# The cyclic garbage collector's thresholds in the ``mjxleg`` script (CPython's are 700, 10, 10).  Importing jax,
-# pandas and matplotlib and lowering a rollout leave ~10^5 objects that live as long as the process, and at
-# CPython's thresholds the collector went over them again and again: in a warm ``mjxleg run quickstart`` on this
-# 2-core machine it ran 558 times, 4 of them full collections, 0.64-0.79 s in all (timed with gc.callbacks).  At
-# these thresholds it ran 7 times, 0.15-0.26 s.  A young generation of 50,000 objects is still collected many
-# times a second in a long study, so cyclic garbage cannot pile up: peak RSS of ``mjxleg run buttock_mass --quick``
-# 1362-1364 MB against 1365 MB at CPython's thresholds, of ``mjxleg run kajzer --quick`` 375 against 378 MB.
+# The cyclic garbage collector's thresholds in the ``mjxleg`` script (CPython's are 700, 10, 10): the ~10^5
+# long-lived objects of jax, pandas and matplotlib are then not scanned again and again, and peak memory is
+# unchanged (docs/performance.md#measurements-behind-the-code).
 GC_THRESHOLDS = (50_000, 20, 20)
 
 

@@ -21,8 +21,11 @@ Seed files are the studies in the seed papers (``docs/references.md``):
 from __future__ import annotations
 
 import dataclasses
+import enum
 import math
 from types import MappingProxyType
+
+from mjxleg.errors import ParamError
 
 
 @dataclasses.dataclass(frozen=True)
@@ -39,6 +42,27 @@ class Constant:
 
 def _c(value: float, unit: str, source: str) -> Constant:
     return Constant(float(value), unit, source)
+
+
+class Choice(enum.StrEnum):
+    """A closed set of names (a Scenario field's vocabulary).  Each member is its string: it compares, hashes
+    and formats as its value, so code writes the member and files, tables and messages keep the strings."""
+
+    @classmethod
+    def values(cls) -> tuple[str, ...]:
+        """The members' values, as plain strings, in declaration order."""
+        return tuple(m.value for m in cls)
+
+    @classmethod
+    def check(cls, field: str, value) -> str:
+        """``value`` (a member or its string) as a plain string.
+
+        Raises:
+          ParamError: ``value`` is none of the names, naming ``field`` and the allowed names.
+        """
+        if not (isinstance(value, str) and value in cls.values()):
+            raise ParamError(f"{field} must be one of {cls.values()}, got {value!r}")
+        return str(value)
 
 
 KMH = _c(1.0 / 3.6, "m/s per km/h", "definition")
@@ -111,6 +135,13 @@ LENHART_KNEE_FROM_HIP = _c(
 DELEVA = "de Leva 1996, J Biomech 29:1223, Table 4 (male)"
 
 
+class AnthropometryName(Choice):
+    """The keys of ``ANTHROPOMETRIES``."""
+
+    CN50M = "cn50m"
+    US50M = "us50m"
+
+
 @dataclasses.dataclass(frozen=True)
 class Anthropometry:
     """One leg anthropometry. Lengths in m, masses in kg."""
@@ -144,7 +175,7 @@ class Anthropometry:
 
 _US_BODY = 73.0
 US50M = Anthropometry(
-    name="us50m",
+    name=AnthropometryName.US50M.value,
     body_mass=_US_BODY, stature=1.741,
     knee_height=0.493,
     thigh_length=0.4222, shank_length=0.4340, foot_length=0.2581,
@@ -157,7 +188,7 @@ US50M = Anthropometry(
 _CN_BODY = 69.7
 _CN_SCALE = 0.442 / 0.493
 CN50M = Anthropometry(
-    name="cn50m",
+    name=AnthropometryName.CN50M.value,
     body_mass=_CN_BODY, stature=1.713,
     knee_height=0.442,
     thigh_length=0.4222 * 1.713 / 1.741, shank_length=0.4340 * _CN_SCALE,
@@ -303,12 +334,21 @@ def _frontend(name, ble, bumper, lbs, ble_setback):
                     lbs_curve=(_PENETRATION, _LBS_F), source=_FE_SOURCE)
 
 
-FRONTENDS = MappingProxyType({
-    "shape0": _frontend("shape0", ble=0.609, bumper=0.450, lbs=0.250, ble_setback=0.10),
-    "shape1": _frontend("shape1", ble=0.664, bumper=0.490, lbs=0.280, ble_setback=0.12),
-    "shape2": _frontend("shape2", ble=0.754, bumper=0.550, lbs=0.330, ble_setback=0.14),
-    "shape3": _frontend("shape3", ble=0.869, bumper=0.620, lbs=0.400, ble_setback=0.16),
-})
+class FrontendName(Choice):
+    """The keys of ``FRONTENDS``: seed 004's Shapes 0-3."""
+
+    SHAPE0 = "shape0"
+    SHAPE1 = "shape1"
+    SHAPE2 = "shape2"
+    SHAPE3 = "shape3"
+
+
+FRONTENDS = MappingProxyType({fe.name: fe for fe in (
+    _frontend(FrontendName.SHAPE0.value, ble=0.609, bumper=0.450, lbs=0.250, ble_setback=0.10),
+    _frontend(FrontendName.SHAPE1.value, ble=0.664, bumper=0.490, lbs=0.280, ble_setback=0.12),
+    _frontend(FrontendName.SHAPE2.value, ble=0.754, bumper=0.550, lbs=0.330, ble_setback=0.14),
+    _frontend(FrontendName.SHAPE3.value, ble=0.869, bumper=0.620, lbs=0.400, ble_setback=0.16),
+)})
 
 # --------------------------------------------------------------------------
 # Bunketorp car-front rig (seed 000)
@@ -318,7 +358,7 @@ FRONTENDS = MappingProxyType({
 # balanced upright and struck by a simulated car front (bumper, hood edge, hood top) at 31 km/h.
 # The rig is Scenario(setup="standing"); mjxleg.rigs.bunketorp builds its Params from the values below.
 # Curves are (penetration [m], force [N]) loading curves of the structure alone; the soft-tissue
-# layers are combined with them in series (mjxleg.rigs.bunketorp.series).  The bumper curves are start
+# layers are combined with them in series (mjxleg.physics.curves.series).  The bumper curves are start
 # values: their force scale is fitted by mjxleg.calibrate to seed 000 Table 3 (study bunketorp1983;
 # the fitted values are in mjxleg/model/data/seed000_bunketorp_fit.csv), never tuned by hand.
 BUNKETORP_SPEED = _c(31.0 / 3.6, "m/s", "seed 000 Sec. 'Model set-up of car-pedestrian impact' and Tables 3-6: 31 km/h")
@@ -378,9 +418,9 @@ BUNKETORP_HOOD_EDGE_CURVE_SOURCE = (
 # --------------------------------------------------------------------------
 # Numerics
 # --------------------------------------------------------------------------
-SOFT_PEAK_TEMPERATURE = MappingProxyType({
-    "moment": _c(1.0, "N m", "definition: temperature of the log-sum-exp (smooth) peak of section moments"),
-    "elongation": _c(1e-4, "m", "definition: same, ligament elongations"),
+SOFT_PEAK_TEMPERATURE = MappingProxyType({   # keyed by what it smooths: the channel, or any contact force
+    "section_moment": _c(1.0, "N m", "definition: temperature of the log-sum-exp (smooth) peak of section moments"),
+    "lig_elongation": _c(1e-4, "m", "definition: same, ligament elongations"),
     "force": _c(10.0, "N", "definition: same, front-end forces"),
 })
 MAX_CONDYLE_PENETRATION = _c(
@@ -633,10 +673,6 @@ LEGFORM_CONTACT_BLEND = _c(
 # --------------------------------------------------------------------------
 BUMPER_STUDY_HALF_UPPER_BODY_MASS = _c(
     28.0, "kg", "study brief: the isolated limb with 'about 28 kg (half the upper body) at the femoral head'")
-BUMPER_STUDY_CALIBRATED_BUTTOCK_MASS = _c(
-    0.160, "kg", "the gradient-calibrated buttock mass of `mjxleg run buttock_mass` for Shape 1 on the default "
-    "parameter set seed004_fullbody (its optimal_mass.csv, gradient_optimal_kg: 0.160 kg, Shape 1, cn50m, at git "
-    "eca7abf; 0.247 and 0.289 kg on the two fits before, 12.8 kg on the assumed set)")
 BUMPER_STUDY_RIGID_BONE_SCALE = _c(
     20.0, "1", "definition: 'rigid bones' = bone bending stiffness x 20, the stiffest of 10, 15, 20, 30, 100 that "
     "stays finite at the default timestep (1e-4 s) in a 40 km/h isolated-limb impact (30 and 100 went NaN)")

@@ -21,6 +21,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from mjxleg.constants import AnthropometryName
+from mjxleg.model.vocabulary import Fracture, Setup, Side
 from mjxleg.rollout import tracecache
 
 METRICS = ("soft_femur_up_moment", "soft_amcl_elongation")
@@ -70,7 +72,7 @@ def _one_record(sc_kw: dict):
 
 
 def check(duration: float = 0.015, x0=(2.0, 1.0), rel_step: float = 1e-4, damage_width: float = 0.02,
-          anthropometry: str = "us50m") -> dict:
+          anthropometry: str = AnthropometryName.US50M) -> dict:
     """Jacobian of the smooth peaks ``METRICS`` w.r.t. ``PARAMS`` by jacfwd and by central differences.
 
     Args:
@@ -91,7 +93,7 @@ REVERSE_METRIC = "soft_femur_up_moment"
 
 
 def check_reverse(duration: float = 0.015, x0=(2.0, 1.0), x1=(3.0, 0.9), rel_step: float = 1e-4,
-                  damage_width: float = 0.02, anthropometry: str = "us50m", forward: bool = True,
+                  damage_width: float = 0.02, anthropometry: str = AnthropometryName.US50M, forward: bool = True,
                   batch: bool = True) -> dict:
     """Reverse mode: ``jax.grad`` of the smooth femur-up moment peak (N m) w.r.t. ``PARAMS`` against central FD.
 
@@ -191,7 +193,7 @@ def check_kajzer(duration: float = 0.012, x0=(0.10, 3.78e4), rel_step: float = 1
     the two quantities the study ``kajzer`` calibrates."""
     from mjxleg.rigs import kajzer
 
-    sc = _one_record(dict(setup="kajzer", impact_side="medial", duration=duration))
+    sc = _one_record(dict(setup=Setup.KAJZER, impact_side=Side.MEDIAL, duration=duration))
     base = jax.tree_util.tree_map(jnp.asarray, kajzer.rig_params("bending", 40.0)).replace(damage_width=damage_width)
     return _jacobian_check(sc, base, RIG_PARAMS, RIG_METRICS, x0, rel_step)
 
@@ -210,7 +212,8 @@ def check_fracture(duration: float = 0.010, x0=(6000.0, 8e-3), rel_step: float =
 
     # on the assumed set: the 2 kN floor was chosen against its ~3.6 kN section loads (the calibrated
     # front-end loads the tibia less; the check is of the gradients, not of the calibration)
-    sc = _one_record(dict(anthropometry="cn50m", duration=duration, fracture="force_duration", param_set="assumed"))
+    sc = _one_record(dict(anthropometry=AnthropometryName.CN50M, duration=duration, fracture=Fracture.FORCE_DURATION,
+                          param_set="assumed"))
     base = jax.tree_util.tree_map(jnp.asarray, mjxleg.default_params(param_set="assumed")).replace(
         butt_mass=2.0, tibia_fracture_force=2000.0, fracture_width=width)
     return _jacobian_check(sc, base, FRACTURE_PARAMS, FRACTURE_METRICS, x0, rel_step)

@@ -41,9 +41,7 @@ def pytest_xdist_auto_num_workers(config):
 
 # The slow tier is a few long, compile-bound modules.  pytest-xdist starts the modules with the most tests
 # first, which starts these few-test ones last and leaves one worker alone with one of them at the end; the
-# slow tier starts them first instead (longest first; worker time in .ci/run at 78d0ac1 on a slow day of this
-# 2-core machine: seed004_fit ~980 s, gradient ~620 s, engine_stages ~520 s, full_body ~270 s, every other
-# module under ~270 s; each is mostly compiling, and this order stays after the cuts that followed).
+# slow tier starts them first instead, longest first (their worker times: docs/validation.md#the-two-tiers).
 SLOW_TIER_LONGEST_FIRST = ("test_seed004_fit.py", "test_gradient.py", "test_engine_stages.py", "test_full_body.py")
 
 

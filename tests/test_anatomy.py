@@ -175,6 +175,6 @@ def test_lenhart_lcl_hand_case():
     np.testing.assert_allclose(g.rest_length[idx(g, "LCL")], slack * 0.4222 / 0.37418, rtol=SCALE_RTOL)
 
 
-def test_unknown_parameter_set():
-    with pytest.raises(ValueError, match="parameter_set"):
+def test_unknown_ligament_set():
+    with pytest.raises(ValueError, match=r"ligament_set must be one of \('wittek2000', 'lenhart2015'\), got 'woo1997'"):
         A.ligament_geometry(C.US50M, "woo1997")

@@ -20,7 +20,8 @@ import pytest
 
 from mjxleg import constants as C
 from mjxleg.errors import ParamError
-from mjxleg.model import data
+from mjxleg.model import data, published
+from mjxleg.physics import curves
 from mjxleg.physics import forces as F
 from mjxleg.rigs import bunketorp as B
 from mjxleg.studies import bunketorp1983 as study
@@ -53,14 +54,14 @@ REQUIRED = ["configuration", "peak_force_kN", "peak_force_test_kN", "peak_accel_
 ])
 def test_seed000_tables_transcribed(col, values):
     """Seed 000 Tables 2-6 as printed, one row per configuration in Table 2's order; exact (1e-12)."""
-    tab = B.seed000_table()
+    tab = published.seed000_table()
     assert list(tab["configuration"]) == ORDER
     assert np.allclose(tab[col].to_numpy(float), values, rtol=0, atol=EXACT)
 
 
 def test_seed000_mcl_lower_bound_and_bumper_types():
     """Table 6 prints the rigid-high MCL strain as ">20"; Table 2 names the bumper types. Exact."""
-    tab = B.seed000_table().set_index("configuration")
+    tab = published.seed000_table().set_index("configuration")
     assert list(tab["mcl_strain_seed_relation"]) == [">", "=", "=", "="]
     assert list(tab["bumper_type"]) == ["rigid", "less-rigid", "soft", "less-rigid"]
 
@@ -68,7 +69,7 @@ def test_seed000_mcl_lower_bound_and_bumper_types():
 def test_seed000_per_test_ais():
     """Seed 000 Tables 5-6, the damage of each of the 5 tests per configuration: codes as printed, "3-" -> AIS 3
     (Table 1), "[3]" = tibial fracture (less-rigid-high tests 2 and 4 only). Exact."""
-    t = B.seed000_tests()
+    t = published.seed000_tests()
     assert len(t) == 20 and (t.groupby("configuration").size() == 5).all()
 
     def codes(name, col):
@@ -101,7 +102,7 @@ def test_series_of_two_linear_springs():
     curves' last points (extrapolation). Deflections 1e-12 m; forces through forces.piecewise_linear 1e-5 relative."""
     a = ((0.0, 0.010), (0.0, 1000.0))   # 100 N/mm
     b = ((0.0, 0.010), (0.0, 3000.0))   # 300 N/mm
-    c = B.series(a, b)
+    c = curves.series(a, b)
     assert np.allclose(c[1], [0.0, 1000.0, 3000.0], atol=EXACT)
     assert np.allclose(c[0], [0.0, 0.010 + 0.010 / 3, 0.030 + 0.010], atol=EXACT)
     assert _force_at(c, [0.020, 0.080]) == pytest.approx([1500.0, 6000.0], rel=F32_REL)
@@ -114,7 +115,7 @@ def test_series_of_piecewise_curves_hand_case():
     2.5 kN + 15 mm x (1/(1/100 + 1/200)) N/mm = 3.5 kN.  Deflections 1e-12 m; forces 1e-5 relative (float32)."""
     a = ((0.0, 0.010), (0.0, 1000.0))
     b = ((0.0, 0.010, 0.020), (0.0, 500.0, 2500.0))
-    c = B.series(a, b, names=("a", "b"))
+    c = curves.series(a, b, names=("a", "b"))
     assert np.allclose(c[1], [0.0, 500.0, 1000.0, 2500.0], atol=EXACT)
     assert np.allclose(c[0], [0.0, 0.015, 0.0225, 0.045], atol=EXACT)
     assert _force_at(c, [0.030, 0.060]) == pytest.approx([1500.0, 3500.0], rel=F32_REL)
@@ -125,8 +126,8 @@ def test_series_of_piecewise_curves_hand_case():
 def test_pad_curve_keeps_the_curve():
     """pad_curve inserts points on existing segments: the same force at any penetration, extrapolation included
     (float32 interpolation, 1e-5 relative), on exactly n points."""
-    c = B.series(C.BUNKETORP_BUMPER_CURVES["soft"], B.leg_tissue_curve())
-    p = B.pad_curve(c, c.shape[1] + 3)
+    c = curves.series(C.BUNKETORP_BUMPER_CURVES["soft"], B.leg_tissue_curve())
+    p = curves.pad_curve(c, c.shape[1] + 3)
     assert p.shape == (2, c.shape[1] + 3)
     pen = np.linspace(0.0, 0.4, 57)
     assert _force_at(p, pen) == pytest.approx(_force_at(c, pen), rel=F32_REL, abs=1e-3)
@@ -142,7 +143,7 @@ def test_series_curve_matches_series():
     cases = [(C.BUNKETORP_BUMPER_CURVES[t], B.leg_tissue_curve()) for t in B.BUMPER_TYPES]
     cases.append((((0.0, 0.010), (0.0, 1000.0)), ((0.0, 0.010, 0.020), (0.0, 500.0, 2500.0))))
     for a, b in cases:
-        exact = B.series(a, b)
+        exact = curves.series(a, b)
         c = np.asarray(B.series_curve(np.asarray(a, np.float32), np.asarray(b, np.float32)), float)
         assert c.shape == (2, len(a[0]) + len(b[0]))
         assert np.all(np.diff(c[0]) > 0) and c[0, 0] == 0.0
@@ -160,7 +161,7 @@ def test_characteristic_scales_structure_before_the_tissue():
     raw = np.asarray(C.BUNKETORP_BUMPER_CURVES["less-rigid"], float)
     pen = np.linspace(0.0, 0.3, 121)
     got = np.asarray(B.characteristic(B.structure_curve("less-rigid"), 0.5, 2.0), float)
-    want = B.series(np.stack([raw[0] * 2.0, raw[1] * 0.5]), B.leg_tissue_curve())
+    want = curves.series(np.stack([raw[0] * 2.0, raw[1] * 0.5]), B.leg_tissue_curve())
     assert _force_at(got, pen) == pytest.approx(_force_at(want, pen), rel=2e-3, abs=0.5)
     assert np.array_equal(B.bumper_leg_curve("less-rigid"), B.fitted_curve("less-rigid", None))
     with pytest.raises(ParamError, match=r"bumper_stroke_scale = 9 is out of range; allowed range \[0.2, 5\]"):
@@ -212,12 +213,12 @@ def test_standing_rig_has_pelvis_on_hood_edge_and_hood_top():
 
     lm = B.scenario().model()
     butt = mujoco.mj_name2id(lm.mj, mujoco.mjtObj.mjOBJ_BODY, "buttock")
-    assert lm.body == "standing" and butt >= 0
+    assert lm.setup == "standing" and butt >= 0
     assert list(lm.contact_body[:9]) == list(lm.limbs[0].segment_body) and lm.contact_body[9] == butt
     assert lm.contact_radius[9] == float(C.BUTTOCK_SPHERE_RADIUS)
     assert list(lm.bonnet_body) == [butt] and lm.bonnet_radius[0] == float(C.BUTTOCK_SPHERE_RADIUS)
     iso = Scenario(anthropometry=B.ANTHROPOMETRY, setup="isolated", frontend=B.FRONTEND).model()
-    assert iso.body == "limb" and len(iso.contact_body) == 9 and len(iso.bonnet_body) == 0
+    assert iso.setup == "isolated" and len(iso.contact_body) == 9 and len(iso.bonnet_body) == 0
 
 
 # ----------------------------------------------------------------------------------------------
@@ -307,7 +308,7 @@ def test_recorded_fit_meets_table3():
         model = np.array(str(df.loc[t, "model_peak_force_kN"]).split(), float)
         target = np.array(str(df.loc[t, "target_peak_force_kN"]).split(), float)
         assert len(model) == len(B.CALIBRATION_CONFIGURATION[t]) == len(target)
-        assert np.allclose(target, np.array(B.target_forces(t)) / 1e3, atol=EXACT)
+        assert np.allclose(target, np.array(study.target_forces(t)) / 1e3, atol=EXACT)
         assert np.all(np.abs(model / target - 1.0) <= study.FORCE_TOLERANCE), (t, model, target)
     assert df.loc["less-rigid", "fitted_to"] == "less-rigid-high less-rigid-lower"
 
@@ -340,11 +341,12 @@ def test_render_plan_picks_each_configuration():
     (lambda: B.configuration_params("soft-high", butt_mass=float("nan")), "butt_mass must be finite"),
     (lambda: B.batch_params(fit={"stiff": {}}), "fit: unknown bumper type 'stiff'"),
     (lambda: B.batch_params(fit={"soft": {"stiffness": 2.0}}), "fit\\['soft'\\]: unknown parameter 'stiffness'"),
-    (lambda: B.series(((0, 0.01), (0, 100)), ((0, 0.02, 0.01), (0, 1, 2))), "curve_b penetrations must start at 0 m "
-                                                                            "and increase strictly"),
-    (lambda: B.series(((0, 0.01, 0.02), (0, 100, 100)), ((0, 0.01), (0, 1))), "curve_a forces must increase strictly"),
-    (lambda: B.pad_curve(((0, 0.01, 0.02), (0, 1, 2)), 2), "n must be an integer >= the 3 points"),
-    (lambda: B.tissue_curve(1e5, -0.01), "thickness must be a finite number > 0"),
+    (lambda: curves.series(((0, 0.01), (0, 100)), ((0, 0.02, 0.01), (0, 1, 2))),
+     "curve_b penetrations must start at 0 m and increase strictly"),
+    (lambda: curves.series(((0, 0.01, 0.02), (0, 100, 100)), ((0, 0.01), (0, 1))),
+     "curve_a forces must increase strictly"),
+    (lambda: curves.pad_curve(((0, 0.01, 0.02), (0, 1, 2)), 2), "n must be an integer >= the 3 points"),
+    (lambda: curves.tissue_curve(1e5, -0.01), r"thickness = -0.01 m is out of range; allowed range \(0, inf\) m"),
     (lambda: study.run("/tmp/never-written", quick="yes"), "quick must be True or False"),
 ])
 def test_bad_input_names_the_field(call, field):

@@ -1,4 +1,4 @@
-"""mjxleg.rigs.buttock on hand-made tables with hand-computed answers (seed 004 Eq. (1) relative errors).
+"""mjxleg.studies.buttock_analysis on hand-made tables with hand-computed answers (seed 004 Eq. (1) relative errors).
 
 Reference values are worked out by hand in the comments; float tolerance 1e-12 (absolute) unless a
 test says otherwise.
@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 
 from mjxleg.model import published
-from mjxleg.rigs import buttock
+from mjxleg.studies import buttock_analysis as buttock
 
 TOL = 1e-12
 

@@ -3,6 +3,7 @@ anything is built or simulated; good configs, factorial/LHS/Sobol plans and the 
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +12,7 @@ import pytest
 
 import mjxleg
 import mjxleg.cli
+import mjxleg.sweeps.runner
 from mjxleg import rollout
 from mjxleg.sweeps import config as cfglib
 from mjxleg.sweeps.config import ConfigError
@@ -238,3 +240,94 @@ def test_example_configs_validate(path):
     cfg = cfglib.load_config(path)
     assert cfg.n_variants >= 1
     assert len(EXAMPLES) >= 3
+
+
+# ---------------------------------------------------------------------------
+# [scenario]: every Scenario choice, from the Scenario's own declarations
+# ---------------------------------------------------------------------------
+
+def test_scenario_schema_is_the_scenarios():
+    """The [scenario] keys are the Scenario's fields but the [run] ones, their choices and ranges its own."""
+    from mjxleg.model import paramsets
+    from mjxleg.model import scenario as S
+
+    fields = [f.name for f in dataclasses.fields(S.Scenario) if f.name not in S.RUN_FIELDS]
+    assert list(cfglib.SCENARIO_SCHEMA) == fields
+    for name, spec in cfglib.SCENARIO_SCHEMA.items():
+        if spec[0] == "choice":
+            assert spec[1] == S.allowed(name) and all(type(v) is str for v in spec[1]), name
+        elif spec[0] == "number":
+            assert spec[1] is S.RANGES[name], name
+        else:
+            assert name in S.FLAGS, name
+    assert cfglib.SCENARIO_SCHEMA["param_set"] == ("choice", paramsets.names())
+
+
+@pytest.mark.parametrize("key, value", [("setup", "kajzer"), ("impact_side", "medial"), ("fracture", "moment"),
+                                        ("engine", "mjx"), ("ligament_set", "lenhart2015"), ("param_set", "assumed"),
+                                        ("anthropometry", "cn50m"), ("frontend", "shape3")])
+def test_every_scenario_choice_reaches_the_scenario(key, value):
+    extra = 'setup = "kajzer"\n' if key == "impact_side" else ""
+    cfg = cfglib.parse_config(f'[scenario]\n{key} = "{value}"\n{extra}[grid]\nspeed = [10.0]\n')
+    assert getattr(cfg.scenario, key) == value and type(getattr(cfg.scenario, key)) is str
+
+
+def test_unknown_param_set_names_the_sets(tmp_path):
+    from mjxleg.model import paramsets
+
+    msg = error_of(tmp_path, GOOD.replace('frontend = "shape1"', 'frontend = "shape1"\nparam_set = "tuned"'))
+    assert "param_set" in msg and "'tuned'" in msg and ", line 5:" in msg
+    assert ", ".join(paramsets.names()) in msg
+
+
+def test_medial_impact_needs_the_kajzer_setup(tmp_path):
+    msg = error_of(tmp_path, GOOD.replace('frontend = "shape1"', 'frontend = "shape1"\nimpact_side = "medial"'))
+    assert "impact_side" in msg and "only for setup 'kajzer'" in msg
+
+
+ASSUMED = """\
+name = "assumed"
+[scenario]
+param_set = "assumed"
+duration = 0.0005
+[grid]
+butt_mass = [2.0]
+[run]
+chunk_size = 1
+"""
+
+
+class TestParamSetRuns:
+    """A config that selects a parameter set runs on that set's values (the only test here that simulates)."""
+
+    @pytest.fixture(autouse=True)
+    def nothing_simulated(self):   # overrides the module's guard: these tests run a rollout
+        yield
+
+    def test_assumed_param_set_validates_and_runs(self, tmp_path, monkeypatch):
+        from mjxleg.model import params as P
+        from mjxleg.sweeps import runner
+
+        path = tmp_path / "assumed.toml"
+        path.write_text(ASSUMED)
+        cfg = cfglib.load_config(path)
+        assert cfg.scenario.param_set == "assumed"
+        assumed, fitted = P.default_params(cfg.scenario.frontend, "assumed"), P.default_params(cfg.scenario.frontend)
+        assert float(assumed.bone_stiffness_scale) != float(fitted.bone_stiffness_scale)   # the sets differ
+
+        used = []
+        real = runner.local_chunks
+
+        def spy(scenario, cols, base, chunk_size, todo):
+            used.append((scenario, base))
+            return real(scenario, cols, base, chunk_size, todo)
+
+        monkeypatch.setattr(runner, "local_chunks", spy)
+        df = runner.sweep_config(path, tmp_path / "out", progress=False)
+        assert len(df) == 1 and df["status"].iloc[0] == "ok", df["status"].tolist()
+        (scenario, base), = used
+        assert scenario.param_set == "assumed"
+        for name in P.FIELDS:   # every value the rollout started from is the assumed set's (and butt_mass the axis)
+            if name != "butt_mass":
+                np.testing.assert_array_equal(np.asarray(getattr(base, name)), np.asarray(getattr(assumed, name)),
+                                              err_msg=name)

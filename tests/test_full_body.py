@@ -1,4 +1,4 @@
-"""The full-body pedestrian: its anthropometry, its mirrored second leg, MJX against
+"""The full-body pedestrian: its anthropometry, its mirrored second leg, our rollout against
 MuJoCo C, and a sane impact.
 
 References: de Leva 1996 Table 4 (masses), MuJoCo C (``reference.simulate_c``) on the same MJCF
@@ -17,7 +17,7 @@ from mjxleg.rollout import reference
 
 MASS_RTOL = 1e-6        # total mass against the anthropometry's body mass (MJCF written to 6 digits)
 MIRROR_ATOL = 1e-6      # m: right-leg ligament lengths against the left leg's at t = 0
-QPOS_ATOL = 1e-4        # m or rad: MJX (float32) against MuJoCo C over 10 ms
+QPOS_ATOL = 1e-4        # m or rad: our rollout (float32) against MuJoCo C over 10 ms
 # One scenario for the comparison with MuJoCo C and the 50 ms impact: one program to compile (minutes)
 FULL = mjxleg.Scenario(anthropometry="cn50m", setup="full_body", frontend="shape1", duration=0.05,
                        record=("qpos", "part_force", "xpos", "vehicle_x"), record_every=1)
@@ -37,7 +37,7 @@ def _bid(m, n):
 
 @pytest.mark.parametrize("anthro", ["us50m", "cn50m"])
 def test_full_body_mass_and_geometry(anthro):
-    lm = model.build(anthro, body="full")
+    lm = model.build(anthro, setup="full_body")
     an = C.ANTHROPOMETRIES[anthro]
     m = lm.mj
     total = m.body_mass.sum() - m.body_mass[_bid(m, "vehicle")]
@@ -84,7 +84,7 @@ def test_full_body_mjx_matches_mujoco_c(full_run):
     p, r = full_run
     c = reference.simulate_c(FULL, p, nstep=C_STEPS)
     err = np.abs(r.records["qpos"][:C_STEPS] - c["qpos"]).max()
-    assert err < QPOS_ATOL, f"max |qpos MJX - C| = {err:.3g} over 10 ms"
+    assert err < QPOS_ATOL, f"max |qpos ours - C| = {err:.3g} over 10 ms"
     assert c["part_force"][:, 0].max() > 2000.0   # the bumper struck within the window
 
 

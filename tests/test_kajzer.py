@@ -73,7 +73,7 @@ def test_mertz_normalisation():
 def test_torso_is_fixed_hip_centre_does_not_move():
     """MuJoCo C: a large lateral force on the distal femur for 50 ms swings the femur about the hip,
     and the hip centre (the femur's joint to the fixed torso) does not move."""
-    lm = model.build(body="kajzer")
+    lm = model.build(setup="kajzer")
     mj, d = lm.mj, mujoco.MjData(lm.mj)
     mujoco.mj_forward(mj, d)
     femur1 = int(lm.segment_body[0])
@@ -89,7 +89,7 @@ def test_torso_is_fixed_hip_centre_does_not_move():
 
 
 def test_rig_has_one_striking_part_and_markers_at_seed_positions():
-    lm = model.build(body="kajzer")
+    lm = model.build(setup="kajzer")
     assert list(lm.frontend_active) == [1.0, 0.0, 0.0]
     mj, d = lm.mj, mujoco.MjData(lm.mj)
     mujoco.mj_kinematics(mj, d)

@@ -1,4 +1,4 @@
-"""``mjxleg.rigs.knee_geometry`` and the study ``knee_criteria``.
+"""``mjxleg.physics.knee_geometry`` and the study ``knee_criteria``.
 
 References and tolerances:
 - imposed motion and strain: hand-computed lengths of hand-made ligaments (pure shear, pure bending
@@ -25,7 +25,7 @@ from mjxleg import studies
 from mjxleg.errors import ParamError
 from mjxleg.model import build as model
 from mjxleg.physics import knee
-from mjxleg.rigs import knee_geometry as G
+from mjxleg.physics import knee_geometry as G
 from mjxleg.studies import knee_criteria as study
 
 EXACT = 1e-12

@@ -8,6 +8,7 @@ import pytest
 import mjxleg
 from mjxleg import constants as C
 from mjxleg.model import build as model
+from mjxleg.model.vocabulary import Setup, Side
 from mjxleg.physics import knee, loads
 
 POSE_ATOL = 1e-6   # m / - : knee_pose against mj_kinematics (float64 MuJoCo, float32 JAX)
@@ -97,3 +98,29 @@ def test_knee_force_is_the_custom_force():
     force = knee.knee_force(lm, p, jnp.asarray(q))
     # bending hinges, gravity etc. are not knee forces; compare the knee DOFs only (N or N m)
     np.testing.assert_allclose(gen[lm.knee_dof], np.asarray(force), rtol=1e-3, atol=0.05)
+
+
+@pytest.mark.parametrize("setup", list(Setup), ids=str)
+def test_each_setup_has_its_builder(setup):
+    """``build`` dispatches each setup to its own builder; the LegModel carries the setup's plain string, and a
+    member or its string is one cached model."""
+    assert set(model.BUILDERS) == set(Setup)
+    lm = model.build(setup=setup)
+    assert lm.setup == setup.value and type(lm.setup) is str
+    assert model.build(setup=setup.value) is lm
+    assert lm.xml == mjxleg.Scenario(setup=setup).model().xml
+    name = {Setup.ISOLATED: "limb", Setup.FULL_BODY: "full"}.get(setup, setup.value)
+    assert f'<mujoco model="mjxleg_us50m_{name}">' in lm.xml     # the MJCF model names are unchanged
+    assert len(lm.limbs) == (2 if setup == Setup.FULL_BODY else 1)
+    assert (lm.plate_body >= 0) == (setup == Setup.KAJZER) and (lm.buttock_body >= 0) == (setup in (
+        Setup.ISOLATED, Setup.STANDING))
+
+
+def test_build_rejects_unknown_names_and_sides():
+    with pytest.raises(mjxleg.ParamError, match=r"setup must be one of \('isolated', 'standing', 'full_body'"):
+        model.build(setup="limb")
+    with pytest.raises(mjxleg.ParamError, match="ligament_set must be one of"):
+        model.build(ligament_set="nope")
+    with pytest.raises(mjxleg.ParamError, match="impact_side.*only for setup 'kajzer'"):
+        model.build(setup=Setup.STANDING, impact_side=Side.MEDIAL)
+    assert model.build(setup=Setup.KAJZER, impact_side=Side.MEDIAL).limbs[0].mirrored

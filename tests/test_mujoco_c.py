@@ -1,4 +1,5 @@
-"""MJX rollout against MuJoCo C (mj_step1 / custom forces / mj_step2) on the same model.
+"""Our rollout (the default engine, ``mjxleg.physics.dynamics``) against MuJoCo C (mj_step1 / custom forces /
+mj_step2) on the same model.
 
 Reference: ``mjxleg.rollout.reference.simulate_c``, the same MJCF compiled by MuJoCo C, fed the same
 custom forces (the very ``loads.custom_forces`` function) at every step.
@@ -15,19 +16,19 @@ FORCE_RTOL = 1e-3       # of the peak bumper force
 TENDON_ATOL = 1e-6      # m: our ligament length against MuJoCo's own spatial-tendon length
 
 
-def test_mjx_matches_mujoco_c_first_20ms(short_scenario):
+def test_rollout_matches_mujoco_c_first_20ms(short_scenario):
     sc = short_scenario
     p = mjxleg.make_params({"butt_mass": 3.0}, hip_height=sc.hip_height)
     r = mjxleg.simulate(sc, p)
     c = reference.simulate_c(sc, p)
-    q_mjx, q_c = r.records["qpos"], c["qpos"]
-    assert q_mjx.shape == q_c.shape == (sc.nstep, sc.model().mj.nq)
-    err = np.abs(q_mjx - q_c).max()
-    assert err < QPOS_ATOL, f"max |qpos MJX - C| = {err:.3g} over {sc.duration * 1e3:.0f} ms"
+    q_ours, q_c = r.records["qpos"], c["qpos"]
+    assert q_ours.shape == q_c.shape == (sc.nstep, sc.model().mj.nq)
+    err = np.abs(q_ours - q_c).max()
+    assert err < QPOS_ATOL, f"max |qpos ours - C| = {err:.3g} over {sc.duration * 1e3:.0f} ms"
     # the impact really happened in the compared window
-    f_mjx, f_c = r.records["part_force"][:, 0], c["part_force"][:, 0]
+    f_ours, f_c = r.records["part_force"][:, 0], c["part_force"][:, 0]
     assert f_c.max() > 3000.0
-    assert np.abs(f_mjx - f_c).max() < FORCE_RTOL * f_c.max()
+    assert np.abs(f_ours - f_c).max() < FORCE_RTOL * f_c.max()
     # the knee moved (the comparison is not of a resting leg)
     kq = knee._knee_qadr(sc.model())
     assert np.abs(q_c[:, kq[0]] - q_c[0, kq[0]]).max() > 1e-3

@@ -9,8 +9,8 @@ import numpy as np
 
 SIZES = (1, 64, 256, 1024, 8192)
 GROWTH = (1_000, 100_000)
-CHUNK = 512                  # variants per compiled call in the worker layout: measured here (1 core),
-#                              128: 126, 512: 136-147, 2048: 102 sims/s (larger spills the 2 MB L2)
+CHUNK = 512                  # variants per compiled call in the worker layout, the fastest of those measured
+#                              (docs/performance.md)
 RSS_VARIANTS = 8192
 REPEATS = 3                  # timed runs per measurement (median taken): runs here differ by up to ~15 %
 PAIRS = 5                    # interleaved (ours, native) runs at the reference size for ``ratio`` (median)

@@ -203,7 +203,7 @@ def _build_update(scenario: Scenario, free: tuple, nstart: int, ref_keys: tuple,
 
     def value_and_grad(z, base, lo, hi, ref, width):
         # jacfwd by hand: one forward pass, the tangents of all free parameters in one vmap.  A single
-        # free parameter gets a second (zero) tangent: an all-size-1 batch stalls XLA:CPU (rollout.py).
+        # free parameter gets a second (zero) tangent: an all-size-1 batch stalls XLA:CPU (mjxleg.rollout.loop).
         basis = jnp.eye(max(len(free), 2), len(free), dtype=z.dtype)
 
         def along(t):
@@ -467,9 +467,8 @@ def calibrate(scenario: Scenario, params0=None, *, free: Sequence[str], referenc
         ``optimizer=GAUSS_NEWTON_OPTIMIZER``, ``gauss_newton=GAUSS_NEWTON_DAMPING``.
       batch: how the starts share the compiled step.  ``"map"`` (default): ``lax.map`` over the
         starts, each one forward pass with its ``nfree`` tangents batched.  ``"vmap"``: one
-        ``vmap`` over the starts.  On XLA:CPU (jaxlib 0.10.2, 2 cores) ``"vmap"`` measured about
-        14x slower (2 starts x 2 tangents, 100 steps: 20 s against 1.4 s): with two batch levels XLA
-        fuses the kinematic chain into loop fusions that recompute it per output element.
+        ``vmap`` over the starts, much slower on XLA:CPU: with two batch levels XLA fuses the kinematic
+        chain into loop fusions that recompute it per output element (docs/performance.md#measurements-behind-the-code).
       verbose: print a progress line every ``print_every`` steps (default ``steps // 10``).
       print_every: see ``verbose``.
       transform: None, or ``transform(params, values) -> Params``, traced in JAX, applied after the free
@@ -499,7 +498,7 @@ def calibrate(scenario: Scenario, params0=None, *, free: Sequence[str], referenc
 
     Example:
       >>> import mjxleg
-      >>> from mjxleg.calibrate import GAUSS_NEWTON_DAMPING, GAUSS_NEWTON_OPTIMIZER, calibrate
+      >>> from mjxleg.calibration import GAUSS_NEWTON_DAMPING, GAUSS_NEWTON_OPTIMIZER, calibrate
       >>> sc = mjxleg.Scenario(anthropometry="cn50m", duration=0.02)
       >>> sim = mjxleg.simulate(sc, butt_mass=3.0, lig_stiffness_scale=1.3)     # doctest: +SKIP
       >>> ref = {k: sim.metrics[k] for k in ("soft_femur_up_moment", "soft_femur_mid_moment",

@@ -1,10 +1,9 @@
 """Batched least-squares calibration: trust-region least squares whose Jacobian is one batched rollout.
 
 ``mjxleg.calibrate`` differentiates the rollout in forward mode.  For the full-body pedestrian that is
-expensive on a CPU: measured here (2 cores, 2 cases x 2 starts x 5 free parameters, 50 ms), its update
-step took 311 s to compile and more than 9 minutes for one step, because the unbatched, differentiated
-rollout of the 40-DOF tree runs without the batched path's fused solves.  The batched forward rollout of
-the same model costs about 1 s per variant (8 variants in 8.5 s).  ``calibrate_batched`` uses it:
+expensive on a CPU, because the unbatched, differentiated rollout of the 40-DOF tree runs without the batched
+path's fused solves, while its batched forward rollout is cheap (the measurements:
+docs/calibration.md).  ``calibrate_batched`` uses the batched forward rollout:
 
 * the free parameters are optimised in ``z = log(x)`` between log bounds (they are positive scales);
 * each evaluation runs, in **one** compiled batched call, every case at ``z`` and at ``z + h e_j`` for

@@ -133,6 +133,10 @@ def flexpli_r127_pass(tibia_moment_Nm: ArrayLike, mcl_m: ArrayLike, acl_m: Array
 
     Raises:
       ParamError: an input that is not a real number, or NaN, infinite or negative; shapes that do not broadcast.
+
+    Example:
+      >>> bool(flexpli_r127_pass(300.0, 0.020, 0.008, 0.008))
+      True
     """
     m = check_range("tibia_moment_Nm", tibia_moment_Nm, 0.0, unit="N m", dtype=float)
     mcl = check_range("mcl_m", mcl_m, 0.0, unit="m", dtype=float)
@@ -163,6 +167,12 @@ def sliding_scale(value: ArrayLike, higher: float, lower: float, *, name: str = 
 
     Raises:
       ParamError: a bad ``value``, or ``lower <= higher``.
+
+    Example:
+      >>> float(sliding_scale(311.0, 282.0, 340.0))   # half-way between the higher and the lower limit
+      0.5
+      >>> float(sliding_scale(250.0, 282.0, 340.0)), float(sliding_scale(400.0, 282.0, 340.0))
+      (1.0, 0.0)
     """
     if not (np.isfinite(higher) and np.isfinite(lower) and lower > higher):
         raise ParamError(f"sliding scale limits must be finite with lower > higher, got higher={higher!r}, "
@@ -180,6 +190,10 @@ def euroncap_tibia_points(tibia_moment_Nm: ArrayLike) -> ArrayLike:
 
     Returns:
       Points in [0, ``EURONCAP_FLEXPLI_TIBIA_POINTS``].
+
+    Example:
+      >>> float(euroncap_tibia_points(282.0))   # at the higher limit: the tibia's full half point
+      0.5
     """
     frac = sliding_scale(tibia_moment_Nm, float(C.EURONCAP_FLEXPLI_TIBIA_HIGHER),
                          float(C.EURONCAP_FLEXPLI_TIBIA_LOWER), name="tibia_moment_Nm", unit="N m")
@@ -201,6 +215,10 @@ def euroncap_knee_points(mcl_m: ArrayLike, acl_m: ArrayLike, pcl_m: ArrayLike) -
 
     Raises:
       ParamError: an input that is not a real number, or NaN, infinite or negative; shapes that do not broadcast.
+
+    Example:
+      >>> float(euroncap_knee_points(0.022, 0.0, 0.0))   # the MCL at the lower limit, 22 mm
+      0.0
     """
     frac = sliding_scale(mcl_m, float(C.EURONCAP_FLEXPLI_MCL_HIGHER), float(C.EURONCAP_FLEXPLI_MCL_LOWER),
                          name="mcl_m", unit="m")

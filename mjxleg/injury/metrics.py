@@ -70,6 +70,10 @@ def ligament_ais(strain):
 
     Raises:
       ParamError: a strain that is not a real number, NaN, infinite or below -1.
+
+    Example:
+      >>> ligament_ais([0.05, 0.13, 0.25]).tolist()   # seed 000 Table 1: below 12 %, 12-15 %, at least 20 %
+      [1, 2, 3]
     """
     from mjxleg.constants import LIG_AIS_STRAIN
 
@@ -111,7 +115,12 @@ def kajzer_shear_and_bending(pos, pos0, g):
 
 def mertz_normalised_force(force, leg_mass, standard_leg_mass):
     """Impact force normalised to the standard subject (seed 002 Eq. 3, after Mertz 1984):
-    ``F_N = F sqrt(M_s / M)``, with M the subject's leg mass and M_s the standard (50th male) leg mass."""
+    ``F_N = F sqrt(M_s / M)``, with M the subject's leg mass and M_s the standard (50th male) leg mass.
+
+    Example:
+      >>> round(float(mertz_normalised_force(1000.0, 10.0, 12.0)), 1)   # a 10 kg leg scaled to a 12 kg one
+      1095.4
+    """
     return force * jnp.sqrt(standard_leg_mass / leg_mass)
 
 
@@ -136,7 +145,13 @@ def peak_until_rupture_of_history(x: np.ndarray, ruptured: np.ndarray) -> float:
 
 
 def rupture_time_of_history(t: np.ndarray, strain: np.ndarray, rupture_strain: float) -> float:
-    """First time the strain reaches ``rupture_strain``; ``inf`` if never."""
+    """First time the strain reaches ``rupture_strain``; ``inf`` if never.
+
+    Example:
+      >>> import numpy as np
+      >>> round(rupture_time_of_history(np.array([0.0, 1e-3, 2e-3]), np.array([0.0, 0.2, 0.3]), 0.25), 6)
+      0.002
+    """
     idx = np.flatnonzero(np.maximum.accumulate(np.asarray(strain)) >= rupture_strain)
     return float(np.asarray(t)[idx[0]]) if idx.size else float("inf")
 
@@ -218,6 +233,12 @@ def cfc_filter(x, cfc: float, dt: float, axis: int = -1):
       ParamError: a bad ``cfc`` or ``dt`` (see ``cfc_coefficients``), ``axis`` out of range, no samples along
         ``axis``, a non-real dtype, or a NaN or infinite sample.  The sample values are checked only when ``x``
         is concrete: inside a trace (``jit``, ``grad``, ``vmap``) they are not known and are not checked.
+
+    Example:
+      >>> import numpy as np
+      >>> y = cfc_filter(np.ones(100), 180.0, 1e-4)       # a constant passes the CFC 180 low-pass
+      >>> bool(abs(float(y[50]) - 1.0) < 1e-3)
+      True
     """
     b, a = cfc_coefficients(cfc, dt)
     allowed = "a real (float or int) array with at least 1 sample along axis, finite"

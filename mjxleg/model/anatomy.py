@@ -21,7 +21,9 @@ from pathlib import Path
 import numpy as np
 
 from mjxleg import constants as C
+from mjxleg.errors import ParamError
 from mjxleg.model import data
+from mjxleg.model.vocabulary import LigamentSet
 
 LENHART_CSV = "knee_ligaments_lenhart2015.csv"
 
@@ -80,7 +82,7 @@ class LigamentGeometry:
     source: str
 
 
-def ligament_geometry(anthro: C.Anthropometry, parameter_set: str = "wittek2000") -> LigamentGeometry:
+def ligament_geometry(anthro: C.Anthropometry, parameter_set: str = LigamentSet.WITTEK2000) -> LigamentGeometry:
     """Ligament sites and rest lengths for one anthropometry.
 
     Args:
@@ -111,7 +113,7 @@ def ligament_geometry(anthro: C.Anthropometry, parameter_set: str = "wittek2000"
     fem, tib = np.array(fem), np.array(tib)
     anat = np.linalg.norm(fem - tib, axis=1)
     pre = float(C.LIG_PRESTRAIN)
-    if parameter_set == "wittek2000":
+    if parameter_set == LigamentSet.WITTEK2000:
         rest = np.array([float(C.LIG_REST_LENGTH_SEED002[n]) if n in C.LIG_REST_LENGTH_SEED002
                          else anat[i] / (1 + pre) for i, n in enumerate(names)])
         target = rest * (1 + pre)
@@ -121,15 +123,20 @@ def ligament_geometry(anthro: C.Anthropometry, parameter_set: str = "wittek2000"
         tib = mid - 0.5 * target[:, None] * u
         stiff = np.full(len(names), float(C.LIG_STIFFNESS))
         src = "seed 002 Table 1 lengths + 5 % pre-elongation on Lenhart 2015 attachment lines"
-    elif parameter_set == "lenhart2015":
+    elif parameter_set == LigamentSet.LENHART2015:
         rest = np.array(l0_pub)
         stiff = np.array(k_pub)
         src = "Lenhart et al. 2015 bundle slack lengths and stiffnesses (group means / sums), scaled"
     else:
-        raise ValueError(f"parameter_set must be 'wittek2000' or 'lenhart2015', got {parameter_set!r}")
+        raise ParamError(f"ligament_set must be one of {LigamentSet.values()}, got {parameter_set!r}")
     return LigamentGeometry(tuple(names), fem, tib, rest, anat, stiff, src)
 
 
 def plateau_height(anthro: C.Anthropometry) -> float:
     """Height of the tibial plateau relative to the knee centre, in the knee frame (m)."""
     return float(C.TIBIAL_PLATEAU_Y_LENHART) * scale_factor(anthro)
+
+
+# ligament keys in the metrics -> column prefix.  MCL is the superficial (anterior) MCL, as the
+# MCL of seed 004; PMCL is the posterior oblique part.
+LIGAMENT_COLUMNS = {"amcl": "mcl", "acl": "acl", "pcl": "pcl", "lcl": "lcl", "pmcl": "pmcl"}

@@ -1,5 +1,6 @@
 """Build the MuJoCo model of each setup (MJCF text -> ``mujoco.MjModel``): the isolated or standing limb,
-the full-body pedestrian and the Kajzer rig.
+the full-body pedestrian and the Kajzer rig, one builder each (``BUILDERS``, keyed by ``vocabulary.Setup``)
+behind :func:`build`.
 
 The struck left leg, world z up, ground at z = 0; the vehicle travels in +x and
 strikes the lateral side of the leg, so the leg's medial direction is +x and
@@ -31,12 +32,14 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+from types import MappingProxyType
 
 import mujoco
 import numpy as np
 
 from mjxleg import constants as C
 from mjxleg.model import anatomy
+from mjxleg.model.vocabulary import LigamentSet, Setup, Side, check_impact_side
 
 FEMUR_BODIES = ("femur_1", "femur_2", "femur_3", "femur_4")
 TIBIA_BODIES = ("tibia_1", "tibia_2", "tibia_3", "tibia_4", "tibia_5")
@@ -111,7 +114,7 @@ class LegModel:
     vehicle_mocap: int
     frontend_radius: np.ndarray     # (3,) bumper, BLE, LBS cylinder radii (m)
     # the legs and the whole body
-    body: str = "limb"              # "limb" (isolated leg) or "full" (pedestrian)
+    setup: str = Setup.ISOLATED.value   # the Scenario's setup (vocabulary.Setup)
     limbs: tuple = ()               # (Limb, ...): the struck left leg first, then the right leg
     contact_body: np.ndarray = None   # (nc,) every segment the front-end can strike
     contact_a: np.ndarray = None      # (nc, 3)
@@ -124,7 +127,7 @@ class LegModel:
     bonnet_local: np.ndarray = None   # (nb, 3)
     bonnet_radius: np.ndarray = None  # (nb,)
     frontend_active: np.ndarray = None  # (3,) 1 for the parts that strike (the Kajzer rig: the impactor only)
-    # the Kajzer rig (seed 002 Fig. 1; body "kajzer")
+    # the Kajzer rig (seed 002 Fig. 1; setup kajzer)
     marker_body: np.ndarray = None    # (3,) bodies of markers P1, P2 (tibia) and P3 (femur)
     marker_local: np.ndarray = None   # (3, 3)
     support_body: np.ndarray = None   # (2,) femur pieces carrying the support screws (trochanter first)
@@ -196,7 +199,7 @@ def _limb_xml(an, lig, *, prefix: str, mirror: bool, ankle_locked: bool, root_po
     def sax(a):
         return S * np.asarray(a, float)
 
-    Lt, Ls, Lf = an.thigh_length, an.shank_length, an.foot_length
+    Lt, Ls = an.thigh_length, an.shank_length
     fb = [0.0, *C.FEMUR_SECTIONS.values(), 1.0]
     tb = [0.0, *C.TIBIA_SECTIONS.values(), 1.0]
     fem = _piece_props(Lt, an.thigh_mass, an.thigh_com, an.thigh_rg, fb)
@@ -206,42 +209,12 @@ def _limb_xml(an, lig, *, prefix: str, mirror: bool, ankle_locked: bool, root_po
     bone_rgba = "0.85 0.75 0.6 1"
     flesh_rgba = "0.9 0.7 0.6 0.5" if not mirror else "0.75 0.7 0.65 0.5"
 
-    # bending hinge stiffness: EI over the beam length each hinge represents
-    def hinge_k(pieces, ei):
-        return [ei / (0.5 * (pieces[i][3] + pieces[i + 1][3])) for i in range(len(pieces) - 1)]
-
-    k_f = hinge_k(fem, float(C.FEMUR_EI))
-    k_t = hinge_k(tib, float(C.TIBIA_EI))
-
-    def hinge_c(pieces, ks):
-        zeta = float(C.BONE_DAMPING_RATIO)
-        out = []
-        for i, k in enumerate(ks):
-            m, c, inert, _ = pieces[i + 1]
-            i_eff = inert[1] + m * c * c
-            out.append(2 * zeta * math.sqrt(k * i_eff))
-        return out
-
-    c_f = hinge_c(fem, k_f)
-    c_t = hinge_c(tib, k_t)
-
-    # --- foot
-    ah = an.ankle_height
-    heel_y = -float(C.FOOT_HEEL_FRACTION) * Lf
-    toe_y = heel_y + Lf
-    foot_com = (0.0, heel_y + an.foot_com * Lf, -ah / 2)
-    foot_I = (an.foot_mass * (an.foot_rg[0] * Lf) ** 2, an.foot_mass * (an.foot_rg[2] * Lf) ** 2,
-              an.foot_mass * (an.foot_rg[1] * Lf) ** 2)
-    pr = float(C.FOOT_CONTACT_RADIUS)
-    hw = float(C.FOOT_CONTACT_HALF_WIDTH)
-    foot_pts = np.array([[sx, y, -ah + pr] for y in (heel_y + pr, toe_y - pr) for sx in (hw, -hw)]) * S
-    ankle_j = [] if ankle_locked else [_hinge(f"{prefix}ankle_flex", hax((1, 0, 0))),
-                                       _hinge(f"{prefix}ankle_inv", hax((0, 1, 0)))]
-    foot_geom = [f'<geom name="{prefix}foot" type="box" pos="0 {0.5 * (heel_y + toe_y):.6g} {-ah / 2:.6g}" '
-                 f'size="0.04 {0.5 * (toe_y - heel_y):.6g} {ah / 2:.6g}" contype="0" conaffinity="0" '
-                 f'rgba="{bone_rgba}"/>']
-    body = _body_xml(f"{prefix}foot", (0, 0, -tib[-1][3]), (an.foot_mass, foot_com, foot_I), ankle_j, foot_geom, "",
-                     quat=foot_quat)
+    k_f = _hinge_stiffness(fem, float(C.FEMUR_EI))
+    k_t = _hinge_stiffness(tib, float(C.TIBIA_EI))
+    c_f = _hinge_damping(fem, k_f)
+    c_t = _hinge_damping(tib, k_t)
+    body, foot_pts, pr = _foot_xml(an, prefix=prefix, S=S, hax=hax, ankle_locked=ankle_locked,
+                                   pos=(0, 0, -tib[-1][3]), quat=foot_quat, rgba=bone_rgba)
 
     # --- tibia pieces, distal to proximal
     ph = anatomy.plateau_height(an)
@@ -287,7 +260,7 @@ def _limb_xml(an, lig, *, prefix: str, mirror: bool, ankle_locked: bool, root_po
             extra += "".join(
                 f'<geom name="{prefix}condyle_{side}" type="sphere" pos="{_fmt(knee_in_f4 + condyles_knee[k])}" '
                 f'size="{cr}" contype="0" conaffinity="0" rgba="0.95 0.95 0.9 1"/>'
-                for k, side in enumerate(("medial", "lateral")))
+                for k, side in enumerate((Side.MEDIAL, Side.LATERAL)))
         if i == 0 and buttock:
             bm = BUTTOCK_COMPILE_MASS
             bi = buttock_inertia(bm)
@@ -309,6 +282,45 @@ def _limb_xml(an, lig, *, prefix: str, mirror: bool, ankle_locked: bool, root_po
                 condyles=knee_in_f4 + condyles_knee, cr=cr, ph=ph, em_pt=em_pt, em_n=em_n, foot_pts=foot_pts, pr=pr,
                 lig_femur=knee_in_f4 + lig.femur * S, lig_tibia=lig.tibia * S)
     return body, tendons, data
+
+
+def _hinge_stiffness(pieces, ei) -> list:
+    """Bending hinge stiffness between consecutive pieces: EI over the beam length each hinge represents."""
+    return [ei / (0.5 * (pieces[i][3] + pieces[i + 1][3])) for i in range(len(pieces) - 1)]
+
+
+def _hinge_damping(pieces, ks) -> list:
+    """Bending hinge damping ``2 zeta sqrt(k I)``: the damping ratio ``BONE_DAMPING_RATIO`` of the distal piece
+    turning about the hinge."""
+    zeta = float(C.BONE_DAMPING_RATIO)
+    out = []
+    for i, k in enumerate(ks):
+        m, c, inert, _ = pieces[i + 1]
+        i_eff = inert[1] + m * c * c
+        out.append(2 * zeta * math.sqrt(k * i_eff))
+    return out
+
+
+def _foot_xml(an, *, prefix: str, S, hax, ankle_locked: bool, pos, quat, rgba: str):
+    """MJCF of the foot (on its ankle hinges unless locked), its ground-contact points (foot frame) and their
+    radius; ``S`` mirrors points and ``hax`` hinge axes (:func:`_limb_xml`)."""
+    Lf = an.foot_length
+    ah = an.ankle_height
+    heel_y = -float(C.FOOT_HEEL_FRACTION) * Lf
+    toe_y = heel_y + Lf
+    foot_com = (0.0, heel_y + an.foot_com * Lf, -ah / 2)
+    foot_I = (an.foot_mass * (an.foot_rg[0] * Lf) ** 2, an.foot_mass * (an.foot_rg[2] * Lf) ** 2,
+              an.foot_mass * (an.foot_rg[1] * Lf) ** 2)
+    pr = float(C.FOOT_CONTACT_RADIUS)
+    hw = float(C.FOOT_CONTACT_HALF_WIDTH)
+    foot_pts = np.array([[sx, y, -ah + pr] for y in (heel_y + pr, toe_y - pr) for sx in (hw, -hw)]) * S
+    ankle_j = [] if ankle_locked else [_hinge(f"{prefix}ankle_flex", hax((1, 0, 0))),
+                                       _hinge(f"{prefix}ankle_inv", hax((0, 1, 0)))]
+    foot_geom = [f'<geom name="{prefix}foot" type="box" pos="0 {0.5 * (heel_y + toe_y):.6g} {-ah / 2:.6g}" '
+                 f'size="0.04 {0.5 * (toe_y - heel_y):.6g} {ah / 2:.6g}" contype="0" conaffinity="0" '
+                 f'rgba="{rgba}"/>']
+    body = _body_xml(f"{prefix}foot", pos, (an.foot_mass, foot_com, foot_I), ankle_j, foot_geom, "", quat=quat)
+    return body, foot_pts, pr
 
 
 def _limb(mj, lig, prefix, mirrored, ankle_locked, data) -> Limb:
@@ -441,119 +453,195 @@ for _name in STRUCK_LEG_FIELDS:
     setattr(LegModel, _name, _struck_leg(_name))
 
 
-BODIES = ("limb", "full", "kajzer", "standing")
-IMPACT_SIDES = ("lateral", "medial")
-
-
 @functools.lru_cache(maxsize=16)
-def build(anthropometry: str = "us50m", ligament_set: str = "wittek2000", ankle_locked: bool = False,
-          frontend: str = "shape1", timestep: float = float(C.DEFAULT_TIMESTEP), body: str = "limb",
-          impact_side: str = "lateral") -> LegModel:
-    """Build the isolated-limb model, or the full-body pedestrian.
+def build(anthropometry: str = C.AnthropometryName.US50M, ligament_set: str = LigamentSet.WITTEK2000,
+          ankle_locked: bool = False, frontend: str = C.FrontendName.SHAPE1,
+          timestep: float = float(C.DEFAULT_TIMESTEP), setup: str = Setup.ISOLATED,
+          impact_side: str = Side.LATERAL) -> LegModel:
+    """Build the model of one setup (``Scenario.model`` passes the Scenario's fields).
 
     Args:
-      anthropometry: key of ``constants.ANTHROPOMETRIES`` (``"us50m"`` or ``"cn50m"``).
-      ligament_set: ``"wittek2000"`` (seed 002) or ``"lenhart2015"``.
+      anthropometry: key of ``constants.ANTHROPOMETRIES`` (``constants.AnthropometryName``).
+      ligament_set: a ``vocabulary.LigamentSet``: ``"wittek2000"`` (seed 002) or ``"lenhart2015"``.
       ankle_locked: build without ankle joints (foot welded to the tibia).
-      frontend: key of ``constants.FRONTENDS``; only sets the drawn geometry (the force laws
-        take heights from ``Params``).
+      frontend: key of ``constants.FRONTENDS`` (``constants.FrontendName``); only sets the drawn geometry
+        (the force laws take heights from ``Params``).
       timestep: integrator step (s).
-      body: ``"limb"`` (the struck leg, free, with the buttock mass at the hip), ``"standing"`` (the same
-        limb, its buttock sphere, the specimen's pelvis part and concentrated mass, also a contact body of the
-        front-end parts and of the hood top behind the BLE: the Bunketorp rig of seed 000), ``"full"``
-        (pelvis, torso with lumped arms, head, and both legs built from the same limb model; the
-        struck left leg straight, the right leg forward in walking stance) or ``"kajzer"`` (the
-        rigs of seed 002 Fig. 1: the leg hangs from a fixed torso by a ball-jointed hip, two
-        support screws act on the femur, the foot stands on a plate that can slide in x, and
-        the front-end is one padded impactor; markers P1-P3 of seed 002 Fig. 3).
-      impact_side: the Kajzer rig only: ``"lateral"`` (the struck left leg, as everywhere) or
-        ``"medial"`` (the mirrored right leg, so the impactor, still moving in +x, strikes its
-        medial side).
+      setup: a ``vocabulary.Setup``, each built by its own function of ``BUILDERS``: ``"isolated"``
+        (:func:`_build_isolated`), ``"standing"`` (:func:`_build_standing`), ``"full_body"``
+        (:func:`_build_full_body`) or ``"kajzer"`` (:func:`_build_kajzer`).
+      impact_side: a ``vocabulary.Side``: ``"lateral"`` (the struck left leg, as everywhere) or, for setup
+        ``"kajzer"`` only, ``"medial"`` (the mirrored right leg, so the impactor, still moving in +x,
+        strikes its medial side).
 
     Returns:
-      A :class:`LegModel`.
+      A :class:`LegModel`; its ``setup`` is the setup's string.
+
+    Raises:
+      ParamError: a name outside its set, or a side the setup does not allow, naming the field and the
+        allowed names.
     """
-    if anthropometry not in C.ANTHROPOMETRIES:
-        raise ValueError(f"anthropometry must be one of {sorted(C.ANTHROPOMETRIES)}, got {anthropometry!r}")
-    if frontend not in C.FRONTENDS:
-        raise ValueError(f"frontend must be one of {sorted(C.FRONTENDS)}, got {frontend!r}")
-    if body not in BODIES:
-        raise ValueError(f"body must be one of {BODIES}, got {body!r}")
-    if impact_side not in IMPACT_SIDES or (impact_side != "lateral" and body != "kajzer"):
-        raise ValueError(f"impact_side must be one of {IMPACT_SIDES} (other than 'lateral' only for body 'kajzer'), "
-                         f"got {impact_side!r} for body {body!r}")
-    an = C.ANTHROPOMETRIES[anthropometry]
-    fe = C.FRONTENDS[frontend]
-    lig = anatomy.ligament_geometry(an, ligament_set)
-    full = body == "full"
-    rig = body == "kajzer"
-    standing = body == "standing"
+    an = C.ANTHROPOMETRIES[C.AnthropometryName.check("anthropometry", anthropometry)]
+    fe = C.FRONTENDS[C.FrontendName.check("frontend", frontend)]
+    setup = Setup.check("setup", setup)
+    spec = _Spec(an=an, fe=fe, lig=anatomy.ligament_geometry(an, LigamentSet.check("ligament_set", ligament_set)),
+                 ankle_locked=ankle_locked, timestep=timestep, setup=setup,
+                 impact_side=check_impact_side(setup, impact_side))
+    return BUILDERS[setup](spec)
 
+
+@dataclasses.dataclass(frozen=True)
+class _Spec:
+    """The checked arguments of :func:`build`, as each setup's builder reads them."""
+
+    an: C.Anthropometry
+    fe: C.FrontEnd
+    lig: anatomy.LigamentGeometry
+    ankle_locked: bool
+    timestep: float
+    setup: str
+    impact_side: str
+
+    def limb(self, **kw):
+        """:func:`_limb_xml` of this anthropometry, ligament set and ankle."""
+        return _limb_xml(self.an, self.lig, ankle_locked=self.ankle_locked, **kw)
+
+
+def _build_isolated(s: _Spec) -> LegModel:
+    """The struck leg, free, with the buttock mass at the hip, launched at the fixed front-end (seed 004)."""
+    leg, tendons, data = _free_limb(s)
+    mj, xml = _compile(s, "limb", _frontend_geoms(s.fe), leg, tendons)
+    return _leg_model(s, mj, xml, [("", False, data)])
+
+
+def _build_standing(s: _Spec) -> LegModel:
+    """The same limb standing: its buttock sphere (the specimen's pelvis part and concentrated mass) is also a
+    contact body of the front-end parts and of the hood top behind the BLE (the Bunketorp rig of seed 000)."""
+    leg, tendons, data = _free_limb(s)
+    mj, xml = _compile(s, s.setup, _frontend_geoms(s.fe) + _bonnet_geom(s.fe), leg, tendons)
+    butt = _body_id(mj, "buttock")
+    # the buttock sphere: a capsule of zero length, on the front-end and on the hood top
+    sphere = (np.array([butt]), np.zeros((1, 3)), np.zeros((1, 3)), np.array([BUTTOCK_RADIUS]))
+    return _leg_model(s, mj, xml, [("", False, data)], contacts=[sphere],
+                      bonnet=[(butt, (0.0, 0.0, 0.0), BUTTOCK_RADIUS)])
+
+
+def _build_full_body(s: _Spec) -> LegModel:
+    """The pedestrian: pelvis (free root), torso with lumped arms, head, and both legs built from the same limb
+    model; the struck left leg straight, the right leg forward in walking stance."""
+    an = s.an
     hip_sep = float(C.HIP_JOINT_SEPARATION) * an.stature / C.US50M.stature
-    if rig:
-        med = impact_side == "medial"
-        # a ball joint, not three hinges: MJX's kinematics is ~3x slower with three hinges on the root body;
-        # its passive stiffness and damping are MuJoCo's own joint spring (computed by MJX)
-        hip_ball = (f'<joint name="hip" type="ball" stiffness="{float(C.HIP_STIFFNESS):.6g}" '
-                    f'damping="{float(C.HIP_DAMPING):.6g}"/>')
-        leg, tendons, ldata = _limb_xml(an, lig, prefix="", mirror=med, ankle_locked=ankle_locked,
-                                        root_pos=(0, 0, an.hip_height), root_joints=[hip_ball])
-        pm = float(C.KAJZER_PLATE_MASS)
-        body_xml = (leg + f'<body name="plate" pos="0 0 0"><joint name="plate_x" type="slide" axis="1 0 0"/>'
-                    f'<inertial pos="0 0 -0.005" mass="{pm:.6g}" diaginertia="{pm * 0.04:.6g} {pm * 0.04:.6g} '
-                    f'{pm * 0.08:.6g}"/><geom name="plate" type="box" pos="0 0 -0.006" size="0.3 0.3 0.005" '
-                    f'contype="0" conaffinity="0" rgba="0.7 0.55 0.35 1"/></body>'
-                    f'<geom name="torso_fixed" type="box" pos="0 0 {an.hip_height + 0.2:.6g}" size="0.17 0.1 0.18" '
-                    f'contype="0" conaffinity="0" rgba="0.5 0.5 0.6 0.4"/>')
-        datas = [("", med, ldata)]
-    elif not full:
-        leg, tendons, ldata = _limb_xml(an, lig, prefix="", mirror=False, ankle_locked=ankle_locked,
-                                        root_pos=(0, 0, an.hip_height), root_joints=['<freejoint name="root"/>'],
-                                        buttock=True)
-        body_xml = leg
-        datas = [("", False, ldata)]
-    else:
-        def hipj(pre, S):  # hip flexion, abduction, rotation; mirrored (-S a) on the right
-            return [_hinge(f"{pre}hip_flex", (1, 0, 0)), _hinge(f"{pre}hip_abd", (0, S, 0)),
-                    _hinge(f"{pre}hip_rot", (0, 0, S))]
 
-        left, ten_l, dl = _limb_xml(an, lig, prefix="", mirror=False, ankle_locked=ankle_locked,
-                                    root_pos=(-hip_sep / 2, 0, 0), root_joints=hipj("", 1))
-        th = float(C.WALKING_HIP_FLEXION)
-        right, ten_r, dr = _limb_xml(an, lig, prefix="r_", mirror=True, ankle_locked=ankle_locked,
-                                     root_pos=(hip_sep / 2, 0, 0), root_joints=hipj("r_", -1),
-                                     root_quat=_quat_x(th), foot_quat=_quat_x(-th))
-        pel_geom, torso, udata = _upper_body_xml(an, hip_sep)
-        body_xml = _body_xml("pelvis", (hip_sep / 2, 0, an.hip_height),
-                             (udata["m_pel"], (0, 0, udata["z_pel"]), udata["I_pel"]),
-                             ['<freejoint name="root"/>'], [pel_geom], left + right + torso)
-        tendons = ten_l + ten_r
-        datas = [("", False, dl), ("r_", True, dr)]
+    def hipj(pre, S):  # hip flexion, abduction, rotation; mirrored (-S a) on the right
+        return [_hinge(f"{pre}hip_flex", (1, 0, 0)), _hinge(f"{pre}hip_abd", (0, S, 0)),
+                _hinge(f"{pre}hip_rot", (0, 0, S))]
 
-    # --- vehicle (mocap; its motion is integrated in JAX) and ground
-    veh_geoms = ""
-    fe_radius = [getattr(fe, f"{part}_radius") for part in FRONTEND_PARTS]
-    if rig:  # one padded impactor, drawn at the shearing-test height (the force law reads Params)
-        fe_radius[0] = float(C.KAJZER_IMPACTOR_RADIUS)
-        h = an.knee_height - float(C.KAJZER_SHEAR_IMPACT_BELOW_KNEE)
-        veh_geoms += (f'<geom name="impactor" type="capsule" fromto="{-fe_radius[0]:.6g} -0.06 {h:.6g} '
-                      f'{-fe_radius[0]:.6g} 0.06 {h:.6g}" size="{fe_radius[0]:.6g}" contype="0" conaffinity="0" '
-                      f'rgba="0.3 0.3 0.35 1"/>')
-    for part in FRONTEND_PARTS if not rig else ():
+    left, ten_l, dl = s.limb(prefix="", mirror=False, root_pos=(-hip_sep / 2, 0, 0), root_joints=hipj("", 1))
+    th = float(C.WALKING_HIP_FLEXION)
+    right, ten_r, dr = s.limb(prefix="r_", mirror=True, root_pos=(hip_sep / 2, 0, 0), root_joints=hipj("r_", -1),
+                              root_quat=_quat_x(th), foot_quat=_quat_x(-th))
+    pel_geom, torso, u = _upper_body_xml(an, hip_sep)
+    body_xml = _body_xml("pelvis", (hip_sep / 2, 0, an.hip_height), (u["m_pel"], (0, 0, u["z_pel"]), u["I_pel"]),
+                         ['<freejoint name="root"/>'], [pel_geom], left + right + torso)
+    mj, xml = _compile(s, "full", _frontend_geoms(s.fe) + _bonnet_geom(s.fe), body_xml, ten_l + ten_r)
+
+    def bid(n):
+        return _body_id(mj, n)
+
+    def dof(n):
+        return int(mj.jnt_dofadr[mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_JOINT, n)])
+
+    # the pelvis and torso are front-end contact segments too
+    hb, pr, tr = u["hb"], float(C.PELVIS_RADIUS), float(C.TORSO_RADIUS)
+    trunk = (np.array([bid("pelvis"), bid("torso")]), np.array([[-hb + pr, 0, u["z_pel"]], [0, 0, tr]]),
+             np.array([[hb - pr, 0, u["z_pel"]], [0, 0, u["torso_len"] - tr]]), np.array([pr, tr]))
+    # the hips, lumbar and neck hinges with passive stiffness and damping
+    springs = [(f"{pre}hip_{a}", C.HIP_STIFFNESS, C.HIP_DAMPING) for pre in ("", "r_") for a in ("flex", "abd", "rot")]
+    springs += [(f"lumbar_{a}", C.LUMBAR_STIFFNESS, C.LUMBAR_DAMPING) for a in ("flex", "lat", "rot")]
+    springs += [(f"neck_{a}", C.NECK_STIFFNESS, C.NECK_DAMPING) for a in ("flex", "lat", "rot")]
+    passive = [(dof(n), float(k), float(c)) for n, k, c in springs]
+    bonnet = [(bid("pelvis"), (-hb + pr, 0, u["z_pel"]), pr), (bid("pelvis"), (hb - pr, 0, u["z_pel"]), pr),
+              (bid("torso"), (0, 0, tr), tr), (bid("torso"), (0, 0, u["torso_len"] - tr), tr),
+              (bid("head"), (0, 0, u["z_head"]), float(C.HEAD_RADIUS))]
+    return _leg_model(s, mj, xml, [("", False, dl), ("r_", True, dr)], contacts=[trunk], passive=passive,
+                      bonnet=bonnet)
+
+
+def _build_kajzer(s: _Spec) -> LegModel:
+    """The rigs of seed 002 Fig. 1: the leg hangs from a fixed torso by a ball-jointed hip, two support screws
+    act on the femur, the foot stands on a plate that can slide in x, and the front-end is one padded
+    impactor; markers P1-P3 of seed 002 Fig. 3.  A medial impact strikes the mirrored leg."""
+    an = s.an
+    med = s.impact_side == Side.MEDIAL
+    # a ball joint, not three hinges: MJX's kinematics is ~3x slower with three hinges on the root body;
+    # its passive stiffness and damping are MuJoCo's own joint spring (computed by MJX)
+    hip_ball = (f'<joint name="hip" type="ball" stiffness="{float(C.HIP_STIFFNESS):.6g}" '
+                f'damping="{float(C.HIP_DAMPING):.6g}"/>')
+    leg, tendons, data = s.limb(prefix="", mirror=med, root_pos=(0, 0, an.hip_height), root_joints=[hip_ball])
+    pm = float(C.KAJZER_PLATE_MASS)
+    body_xml = (leg + f'<body name="plate" pos="0 0 0"><joint name="plate_x" type="slide" axis="1 0 0"/>'
+                f'<inertial pos="0 0 -0.005" mass="{pm:.6g}" diaginertia="{pm * 0.04:.6g} {pm * 0.04:.6g} '
+                f'{pm * 0.08:.6g}"/><geom name="plate" type="box" pos="0 0 -0.006" size="0.3 0.3 0.005" '
+                f'contype="0" conaffinity="0" rgba="0.7 0.55 0.35 1"/></body>'
+                f'<geom name="torso_fixed" type="box" pos="0 0 {an.hip_height + 0.2:.6g}" size="0.17 0.1 0.18" '
+                f'contype="0" conaffinity="0" rgba="0.5 0.5 0.6 0.4"/>')
+    # one padded impactor, drawn at the shearing-test height (the force law reads Params)
+    radius = _frontend_radius(s.fe)
+    radius[0] = float(C.KAJZER_IMPACTOR_RADIUS)
+    h = an.knee_height - float(C.KAJZER_SHEAR_IMPACT_BELOW_KNEE)
+    impactor = (f'<geom name="impactor" type="capsule" fromto="{-radius[0]:.6g} -0.06 {h:.6g} '
+                f'{-radius[0]:.6g} 0.06 {h:.6g}" size="{radius[0]:.6g}" contype="0" conaffinity="0" '
+                f'rgba="0.3 0.3 0.35 1"/>')
+    mj, xml = _compile(s, s.setup, impactor, body_xml, tendons)
+    return _leg_model(s, mj, xml, [("", med, data)], frontend_radius=radius,
+                      frontend_active=np.array([1.0, 0.0, 0.0]), rig_data=data)
+
+
+BUILDERS = MappingProxyType({
+    Setup.ISOLATED: _build_isolated,
+    Setup.STANDING: _build_standing,
+    Setup.FULL_BODY: _build_full_body,
+    Setup.KAJZER: _build_kajzer,
+})
+
+
+def _free_limb(s: _Spec):
+    """The struck leg on a free root joint at the hip, with the buttock body."""
+    return s.limb(prefix="", mirror=False, root_pos=(0, 0, s.an.hip_height),
+                  root_joints=['<freejoint name="root"/>'], buttock=True)
+
+
+def _frontend_radius(fe) -> list:
+    return [getattr(fe, f"{part}_radius") for part in FRONTEND_PARTS]
+
+
+def _frontend_geoms(fe) -> str:
+    """The front-end's parts, drawn (their contact is a force law in JAX)."""
+    out = ""
+    for part in FRONTEND_PARTS:
         h = getattr(fe, f"{part}_height")
         r = getattr(fe, f"{part}_radius")
         sb = 0.0 if part == "bumper" else getattr(fe, f"{part}_setback")
         x = -sb - r
-        veh_geoms += (f'<geom name="{part}" type="capsule" fromto="{x:.6g} -0.4 {h:.6g} {x:.6g} 0.4 {h:.6g}" '
-                      f'size="{r}" contype="0" conaffinity="0" rgba="0.3 0.3 0.35 1"/>')
-    if full or standing:  # the bonnet top behind the BLE, drawn (its contact is a force law in JAX)
-        zb = fe.ble_height + fe.ble_radius
-        xb = -fe.ble_setback - fe.ble_radius
-        veh_geoms += (f'<geom name="bonnet" type="box" pos="{xb - 0.6:.6g} 0 {zb - 0.01:.6g}" size="0.6 0.6 0.01" '
-                      f'contype="0" conaffinity="0" rgba="0.3 0.3 0.35 0.5"/>')
-    xml = f"""<mujoco model="mjxleg_{anthropometry}_{body}">
+        out += (f'<geom name="{part}" type="capsule" fromto="{x:.6g} -0.4 {h:.6g} {x:.6g} 0.4 {h:.6g}" '
+                f'size="{r}" contype="0" conaffinity="0" rgba="0.3 0.3 0.35 1"/>')
+    return out
+
+
+def _bonnet_geom(fe) -> str:
+    """The bonnet top behind the BLE, drawn (its contact is a force law in JAX)."""
+    zb = fe.ble_height + fe.ble_radius
+    xb = -fe.ble_setback - fe.ble_radius
+    return (f'<geom name="bonnet" type="box" pos="{xb - 0.6:.6g} 0 {zb - 0.01:.6g}" size="0.6 0.6 0.01" '
+            f'contype="0" conaffinity="0" rgba="0.3 0.3 0.35 0.5"/>')
+
+
+def _compile(s: _Spec, name: str, vehicle_geoms: str, body_xml: str, tendons: str):
+    """(``mujoco.MjModel``, MJCF text) of the model ``mjxleg_<anthropometry>_<name>``: the vehicle (mocap; its
+    motion is integrated in JAX) carrying ``vehicle_geoms``, the ground, the bodies and the tendons."""
+    xml = f"""<mujoco model="mjxleg_{s.an.name}_{name}">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="{timestep:.6g}" gravity="0 0 {-float(C.G0):.6g}" integrator="Euler">
+  <option timestep="{s.timestep:.6g}" gravity="0 0 {-float(C.G0):.6g}" integrator="Euler">
     <flag contact="disable" constraint="disable" eulerdamp="disable"/>
   </option>
   <visual><global offwidth="1280" offheight="720"/></visual>
@@ -561,65 +649,46 @@ def build(anthropometry: str = "us50m", ligament_set: str = "wittek2000", ankle_
     <light pos="0 -2 3" dir="0 0.6 -0.8"/>
     <geom name="ground" type="plane" size="3 3 0.1" contype="0" conaffinity="0" rgba="0.8 0.8 0.8 1"/>
     <body name="vehicle" mocap="true" pos="-0.2 0 0">
-      <inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/>{veh_geoms}
+      <inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/>{vehicle_geoms}
     </body>
     {body_xml}
   </worldbody>
   <tendon>{tendons}</tendon>
 </mujoco>"""
-    mj = mujoco.MjModel.from_xml_string(xml)
+    return mujoco.MjModel.from_xml_string(xml), xml
 
-    def bid(n):
-        return mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_BODY, n)
 
-    def dof(n):
-        return int(mj.jnt_dofadr[mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_JOINT, n)])
+def _body_id(mj, name: str) -> int:
+    return mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_BODY, name)
 
-    limbs = tuple(_limb(mj, lig, pre, mir, ankle_locked, dd) for pre, mir, dd in datas)
-    L0 = limbs[0]
-    # front-end contact segments: every leg segment, and for the full body the pelvis and torso
-    c_body = [lb.segment_body for lb in limbs]
-    c_a = [lb.segment_a for lb in limbs]
-    c_b = [lb.segment_b for lb in limbs]
-    c_r = [lb.segment_radius for lb in limbs]
-    passive, bonnet = [], []
-    if full:
-        hb, pr = udata["hb"], float(C.PELVIS_RADIUS)
-        tr = float(C.TORSO_RADIUS)
-        c_body += [np.array([bid("pelvis"), bid("torso")])]
-        c_a += [np.array([[-hb + pr, 0, udata["z_pel"]], [0, 0, tr]])]
-        c_b += [np.array([[hb - pr, 0, udata["z_pel"]], [0, 0, udata["torso_len"] - tr]])]
-        c_r += [np.array([pr, tr])]
-        for pre in ("", "r_"):
-            passive += [(dof(f"{pre}hip_{a}"), float(C.HIP_STIFFNESS), float(C.HIP_DAMPING))
-                        for a in ("flex", "abd", "rot")]
-        passive += [(dof(f"lumbar_{a}"), float(C.LUMBAR_STIFFNESS), float(C.LUMBAR_DAMPING))
-                    for a in ("flex", "lat", "rot")]
-        passive += [(dof(f"neck_{a}"), float(C.NECK_STIFFNESS), float(C.NECK_DAMPING)) for a in ("flex", "lat", "rot")]
-        bonnet = [(bid("pelvis"), (-hb + pr, 0, udata["z_pel"]), pr), (bid("pelvis"), (hb - pr, 0, udata["z_pel"]), pr),
-                  (bid("torso"), (0, 0, tr), tr), (bid("torso"), (0, 0, udata["torso_len"] - tr), tr),
-                  (bid("head"), (0, 0, udata["z_head"]), float(C.HEAD_RADIUS))]
-    if standing:   # the buttock sphere (a capsule of zero length) on the front-end and on the hood top
-        c_body += [np.array([bid("buttock")])]
-        c_a += [np.zeros((1, 3))]
-        c_b += [np.zeros((1, 3))]
-        c_r += [np.array([BUTTOCK_RADIUS])]
-        bonnet = [(bid("buttock"), (0.0, 0.0, 0.0), BUTTOCK_RADIUS)]
-    rig_fields = {}
-    if rig:
-        rig_fields = _rig_fields(mj, an, L0, ldata)
-    veh = bid("vehicle")
+
+def _leg_model(s: _Spec, mj, xml: str, legs, *, contacts=(), passive=(), bonnet=(), frontend_radius=None,
+               frontend_active=None, rig_data=None) -> LegModel:
+    """The :class:`LegModel` of a compiled setup.
+
+    Args:
+      legs: ``(prefix, mirrored, data of _limb_xml)`` of each leg, the struck leg first.
+      contacts: further front-end contact segments, each ``(bodies, a, b, radii)`` arrays, after every leg's.
+      passive: ``(dof, stiffness, damping)`` of each joint with passive stiffness.
+      bonnet: ``(body, local point, radius)`` of each sphere that can land on the bonnet top.
+      frontend_radius: the drawn radius of each front-end part (default: the front-end's).
+      frontend_active: 1 for each part that strikes (default: all three).
+      rig_data: the leg's data for the Kajzer rig's markers, screws and plate (:func:`_rig_fields`).
+    """
+    limbs = tuple(_limb(mj, s.lig, pre, mir, s.ankle_locked, dd) for pre, mir, dd in legs)
+    segments = [(lb.segment_body, lb.segment_a, lb.segment_b, lb.segment_radius) for lb in limbs] + list(contacts)
     pv = np.array(passive, dtype=float).reshape(-1, 3)
-    bn = bonnet or []
+    bn = list(bonnet)
+    rig_fields = _rig_fields(mj, s.an, limbs[0], rig_data) if rig_data is not None else {}
     return LegModel(
-        mj=mj, xml=xml, anthro=an, ligaments=lig, ankle_locked=ankle_locked,
-        buttock_body=bid("buttock") if not full else -1,
-        vehicle_mocap=int(mj.body_mocapid[veh]),
-        frontend_radius=np.array(fe_radius),
-        frontend_active=np.array([1.0, 0.0, 0.0]) if rig else np.ones(3),
-        body=body, limbs=limbs,
-        contact_body=np.concatenate(c_body), contact_a=np.concatenate(c_a), contact_b=np.concatenate(c_b),
-        contact_radius=np.concatenate(c_r),
+        mj=mj, xml=xml, anthro=s.an, ligaments=s.lig, ankle_locked=s.ankle_locked,
+        buttock_body=_body_id(mj, "buttock"),
+        vehicle_mocap=int(mj.body_mocapid[_body_id(mj, "vehicle")]),
+        frontend_radius=np.array(_frontend_radius(s.fe) if frontend_radius is None else frontend_radius),
+        frontend_active=np.ones(3) if frontend_active is None else frontend_active,
+        setup=s.setup, limbs=limbs,
+        contact_body=np.concatenate([c[0] for c in segments]), contact_a=np.concatenate([c[1] for c in segments]),
+        contact_b=np.concatenate([c[2] for c in segments]), contact_radius=np.concatenate([c[3] for c in segments]),
         passive_dof=pv[:, 0].astype(int), passive_stiffness=pv[:, 1], passive_damping=pv[:, 2],
         bonnet_body=np.array([b[0] for b in bn], dtype=int), bonnet_local=np.array([b[1] for b in bn]).reshape(-1, 3),
         bonnet_radius=np.array([b[2] for b in bn]),

@@ -135,7 +135,7 @@ RANGES: Mapping[str, tuple] = {
 }
 
 
-def default_params(frontend: str = "shape1", param_set: str = paramsets.DEFAULT, *,
+def default_params(frontend: str = C.FrontendName.SHAPE1, param_set: str = paramsets.DEFAULT, *,
                    scopes: tuple = paramsets.SCOPES) -> Params:
     """The reference parameters: every value from ``mjxleg.constants``, then the overrides of the
     named parameter set (``mjxleg.model.paramsets``; ``"assumed"`` applies none).
@@ -149,9 +149,7 @@ def default_params(frontend: str = "shape1", param_set: str = paramsets.DEFAULT,
     Raises:
       ParamError: an unknown front-end, parameter set or scope.
     """
-    if frontend not in C.FRONTENDS:
-        raise ParamError(f"frontend must be one of {sorted(C.FRONTENDS)}, got {frontend!r}")
-    fe = C.FRONTENDS[frontend]
+    fe = C.FRONTENDS[C.FrontendName.check("frontend", frontend)]
     f = float_array
     p = Params(
         butt_mass=f(0.0), speed=f(float(C.IMPACT_SPEED)), vehicle_mass=f(float(C.VEHICLE_MASS)),
@@ -244,7 +242,7 @@ def validate(params: Params, hip_height: float | None = None) -> Params:
     return params
 
 
-def make_params(overrides: Mapping[str, Any] | None = None, *, frontend: str = "shape1",
+def make_params(overrides: Mapping[str, Any] | None = None, *, frontend: str = C.FrontendName.SHAPE1,
                 hip_height: float | None = None) -> Params:
     """Default params with ``overrides`` applied and validated.
 

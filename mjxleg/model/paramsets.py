@@ -82,7 +82,12 @@ def _files():
 
 
 def names() -> tuple:
-    """Every selectable set: ``"assumed"`` and each file of the package's ``data/paramsets``."""
+    """Every selectable set: ``"assumed"`` and each file of the package's ``data/paramsets``.
+
+    Example:
+      >>> names()
+      ('assumed', 'seed004_fullbody')
+    """
     found = sorted(p.name[:-5] for p in _files().iterdir() if p.name.endswith(".json"))
     return (ASSUMED, *found)
 

@@ -6,6 +6,10 @@ import pandas as pd
 
 from mjxleg.model import data
 
+# the columns of a table of relative errors against a reference (seed 004 Eq. (1)): one per metric, and their mean
+RELERR_PREFIX = "relerr_"
+MEAN_COLUMN = "mean_relerr"
+
 SEED004_METRICS = ("femur_up_moment_Nm", "femur_mid_moment_Nm", "femur_low_moment_Nm",
                    "mcl_elongation_mm", "acl_elongation_mm", "pcl_elongation_mm",
                    "tibia_up_moment_Nm", "tibia_midup_moment_Nm", "tibia_midlow_moment_Nm",
@@ -25,6 +29,10 @@ def seed004_optimal_mass() -> pd.DataFrame:
     Columns: shape (shape0..shape3), bleh_mm (bonnet-leading-edge height: 609, 664, 754, 869 mm),
     optimal_mass_kg (0.5, 1, 3, 6 kg).  The values come from the seed's text (Sec. 4.1-4.2), not
     read off the figure; the seed fits no law to them.  Provenance per row: the CSV's header.
+
+    Example:
+      >>> seed004_optimal_mass()[["shape", "bleh_mm", "optimal_mass_kg"]].to_numpy().tolist()
+      [['shape0', 609, 0.5], ['shape1', 664, 1.0], ['shape2', 754, 3.0], ['shape3', 869, 6.0]]
     """
     return pd.read_csv(data.path("seed004_fig14_optimal_mass.csv"), comment="#")
 
@@ -35,3 +43,42 @@ def seed002_table2() -> pd.DataFrame:
     gives it.  Columns: rig, speed_kmh, injury_min_ms, injury_max_ms, t_a_ms, window_all_ms,
     window_ligament_ms, seed_model_first_rupture, seed_model_rupture_ms."""
     return pd.read_csv(data.path("seed002_table2.csv"), comment="#")
+
+
+SEED000_TABLE_FILE = "seed000_bunketorp.csv"
+SEED000_TESTS_FILE = "seed000_bunketorp_tests.csv"
+
+
+# ----------------------------------------------------------------------------------------------
+# Seed 000 (the breakable-leg model): Bunketorp's car-front tests, Tables 2-6
+# ----------------------------------------------------------------------------------------------
+def seed000_table() -> pd.DataFrame:
+    """Seed 000 Tables 2-6, one row per configuration (the order of ``rigs.bunketorp.CONFIGURATIONS``).
+
+    Columns: ``configuration``, ``bumper_type``, ``bumper_level_mm``, ``hood_edge_level_mm`` (Table 2);
+    ``peak_force_test_kN`` (mean of 5 tests), ``peak_force_seed_kN`` (the seed's simulation) (Table 3);
+    ``peak_accel_test_g``, ``peak_accel_seed_g`` (Table 4); ``condyle_medial_force_seed_kN``,
+    ``condyle_lateral_force_seed_kN`` (Table 5); ``mcl_strain_seed_pct`` (with ``mcl_strain_seed_relation``:
+    ``">"`` for the rigid-high ">20"), ``acl_strain_seed_pct``, ``pcl_strain_seed_pct`` (Table 6).
+    """
+    return pd.read_csv(data.path(SEED000_TABLE_FILE), comment="#")
+
+
+SEED000_AIS_CODES = {"0": 0, "1": 1, "2": 2, "3-": 3, "3": 3}  # seed 000 Table 1: "3-" is reported as AIS 3
+SEED000_TEST_AIS_COLUMNS = ("condyle_medial_ais", "condyle_lateral_ais", "mcl_ais", "acl_ais", "pcl_ais")
+
+
+def seed000_tests() -> pd.DataFrame:
+    """Seed 000 Tables 5 and 6: damage in each of the 5 tests per configuration.
+
+    Columns: ``configuration``, ``test`` (1-5); for each of ``SEED000_TEST_AIS_COLUMNS`` the code as printed
+    (``<col>_code``: "0", "2", "3-", "3") and its AIS number (``<col>``: "3-" counts as 3); ``bone_damage``
+    ("(3)" lateral condyle fracture, "[3]" tibial fracture, "" none) and ``tibia_fractured`` (bool).
+    """
+    df = pd.read_csv(data.path(SEED000_TESTS_FILE), comment="#", dtype=str, keep_default_na=False)
+    df["test"] = df["test"].astype(int)
+    for col in SEED000_TEST_AIS_COLUMNS:
+        df[f"{col}_code"] = df[col]
+        df[col] = df[col].map(SEED000_AIS_CODES).astype(int)
+    df["tibia_fractured"] = df["bone_damage"] == "[3]"
+    return df

@@ -7,16 +7,69 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from types import MappingProxyType
+from typing import Mapping, NamedTuple
 
 from mjxleg import constants as C
 from mjxleg.errors import ParamError
 from mjxleg.model import build as model_lib
 from mjxleg.model import paramsets
+from mjxleg.model.vocabulary import Engine, Fracture, LigamentSet, Setup, Side, check_impact_side
 
-SETUPS = ("isolated", "standing", "full_body", "kajzer")
-ENGINES = ("tree", "mjx")  # rollout dynamics: mjxleg.physics.dynamics (default) or MJX itself
-SETUP_BODY = {"full_body": "full", "kajzer": "kajzer", "standing": "standing"}  # setup -> model.build body
-# (default "limb")
+# The Scenario fields that take a closed set of names, and their sets (mjxleg.model.vocabulary, constants);
+# param_set takes the parameter sets of mjxleg.model.paramsets (``allowed``).  The one declaration of the
+# Scenario's choices and ranges: the checks below and the TOML schema (mjxleg.sweeps.config) read them.
+CHOICES: Mapping[str, type[C.Choice]] = MappingProxyType({
+    "anthropometry": C.AnthropometryName,
+    "setup": Setup,
+    "frontend": C.FrontendName,
+    "ligament_set": LigamentSet,
+    "impact_side": Side,
+    "fracture": Fracture,
+    "engine": Engine,
+})
+FLAGS = ("ankle_locked",)           # the boolean fields
+RUN_FIELDS = ("record", "record_every")   # what is recorded: a study configuration's [run], not its [scenario]
+SETUPS = Setup.values()
+ENGINES = Engine.values()
+FRACTURE_CRITERIA = Fracture.values()
+
+
+class Range(NamedTuple):
+    """The allowed interval of a numeric field: ``[lo, hi]`` (``(lo, hi]`` unless ``lo_inclusive``), SI."""
+
+    lo: float
+    hi: float
+    unit: str
+    lo_inclusive: bool = True
+
+    def __contains__(self, v) -> bool:
+        return (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                and (v > self.lo or (self.lo_inclusive and v == self.lo)) and v <= self.hi)
+
+    def __str__(self) -> str:
+        return f"{'[' if self.lo_inclusive else '('}{_short(self.lo)}, {_short(self.hi)}] {self.unit}"
+
+
+def _short(x: float) -> str:
+    """The shorter of ``x``'s plain and exponent forms: ``1e-6``, ``1e-3``, ``0``, ``0.5``."""
+    plain = f"{x:g}"
+    mantissa, _, exponent = f"{x:e}".partition("e")
+    sci = f"{float(mantissa):g}e{int(exponent)}"
+    return sci if len(sci) < len(plain) else plain
+
+
+RANGES: Mapping[str, Range] = MappingProxyType({
+    "timestep": Range(1e-6, 1e-3, "s"),
+    "duration": Range(0.0, 1.0, "s", lo_inclusive=False),
+})
+
+
+def allowed(field: str) -> tuple[str, ...]:
+    """The names the choice field ``field`` of a Scenario takes (``CHOICES``, or the parameter sets)."""
+    return paramsets.names() if field == "param_set" else CHOICES[field].values()
+
+
 RIG_CHANNELS = ("rig_shear", "rig_bending", "support_force", "plate_x", "impactor_force")
 CHANNELS = {
     "part_force": "contact force magnitude per front-end part (bumper, ble, lbs) [N]",
@@ -41,16 +94,17 @@ CHANNELS = {
     "xpos": "body positions [m]",
 }
 
-FRACTURE_CRITERIA = ("none", "force_duration", "moment")  # the bone failure laws of mjxleg.physics.fracture
-
 
 @dataclasses.dataclass(frozen=True)
 class Scenario:
     """Static structure of one simulation.
 
+    Each field with a closed set of names (``CHOICES``: ``mjxleg.model.vocabulary``, ``constants``) takes a
+    member of its set or the member's string, and holds the plain string.
+
     Attributes:
-      anthropometry: ``"us50m"`` or ``"cn50m"`` (``constants.ANTHROPOMETRIES``).
-      setup: ``"isolated"`` (seed 004: limb + buttock launched at the fixed front-end, no ground)
+      anthropometry: ``"us50m"`` or ``"cn50m"`` (``constants.AnthropometryName``, ``constants.ANTHROPOMETRIES``).
+      setup: (``vocabulary.Setup``) ``"isolated"`` (seed 004: limb + buttock launched at the fixed front-end, no ground)
         or ``"standing"`` (vehicle moving, limb standing on the ground with friction and gravity, its
         buttock sphere struck by the front-end and caught by the hood top behind the BLE), or
         ``"full_body"`` (the pedestrian, struck leg straight on the ground, the other leg
@@ -58,19 +112,21 @@ class Scenario:
         leg hangs from a fixed torso, two femur support screws, a 6.25 kg impactor; ``bumper_*`` is
         the impactor, ``plate_free`` = 0 gives the shearing rig's fixed ground, 1 the bending rig's
         sliding plate; ``butt_mass`` is unused).
-      frontend: front-end preset giving the default heights and curves (``constants.FRONTENDS``).
-      ligament_set: ``"wittek2000"`` (seed 002) or ``"lenhart2015"``.
+      frontend: front-end preset giving the default heights and curves (``constants.FrontendName``,
+        ``constants.FRONTENDS``).
+      ligament_set: (``vocabulary.LigamentSet``) ``"wittek2000"`` (seed 002) or ``"lenhart2015"``.
       ankle_locked: weld the foot to the tibia.
       timestep: s.   duration: s.
       record: channels to record (keys of ``CHANNELS``).
       record_every: record every this many steps.
-      impact_side: ``"lateral"`` (the design convention: the struck left leg, hit on its lateral side)
-        or, for setup ``"kajzer"`` only, ``"medial"`` (the mirrored leg, hit on its medial side).
-      fracture: seed 000's fracturable joints on every bone section (``mjxleg.physics.fracture``):
+      impact_side: (``vocabulary.Side``) ``"lateral"`` (the design convention: the struck left leg, hit on its
+        lateral side) or, for setup ``"kajzer"`` only, ``"medial"`` (the mirrored leg, hit on its medial side).
+      fracture: (``vocabulary.Fracture``) seed 000's fracturable joints on every bone section
+        (``mjxleg.physics.fracture``):
         ``"none"`` (the default: intact bones, as seeds 002 and 004), ``"force_duration"`` (the
         seed's time-to-fracture criterion) or ``"moment"`` (a section moment threshold).
-      engine: ``"tree"`` (the default: ``mjxleg.physics.dynamics``, MuJoCo's smooth dynamics unrolled over
-        the static kinematic tree; 10.9 -> 195 sims/s against MJX's step on CPU when it came in,
+      engine: (``vocabulary.Engine``) ``"tree"`` (the default: ``mjxleg.physics.dynamics``, MuJoCo's smooth
+        dynamics unrolled over the static kinematic tree; 10.9 -> 195 sims/s against MJX's step on CPU when it came in,
         docs/performance.md) or ``"mjx"`` (MJX's own ``fwd_position`` ...
         ``euler``).  Both give the same physics to float rounding (tests/test_dynamics.py).
       param_set: the named parameter set whose values the default ``Params`` of this scenario take
@@ -78,42 +134,29 @@ class Scenario:
         columns) or ``"assumed"`` (every value from ``constants``, no fit).
     """
 
-    anthropometry: str = "us50m"
-    setup: str = "isolated"
-    frontend: str = "shape1"
-    ligament_set: str = "wittek2000"
+    anthropometry: str = C.AnthropometryName.US50M
+    setup: str = Setup.ISOLATED
+    frontend: str = C.FrontendName.SHAPE1
+    ligament_set: str = LigamentSet.WITTEK2000
     ankle_locked: bool = False
     timestep: float = float(C.DEFAULT_TIMESTEP)
     duration: float = float(C.DEFAULT_DURATION)
     record: tuple = ()
     record_every: int = 10
-    impact_side: str = "lateral"
-    fracture: str = "none"
-    engine: str = "tree"
+    impact_side: str = Side.LATERAL
+    fracture: str = Fracture.NONE
+    engine: str = Engine.TREE
     param_set: str = paramsets.DEFAULT
 
     def __post_init__(self):
-        if self.anthropometry not in C.ANTHROPOMETRIES:
-            raise ParamError(f"anthropometry must be one of {sorted(C.ANTHROPOMETRIES)}, got {self.anthropometry!r}")
-        if self.setup not in SETUPS:
-            raise ParamError(f"setup must be one of {SETUPS}, got {self.setup!r}")
-        if self.frontend not in C.FRONTENDS:
-            raise ParamError(f"frontend must be one of {sorted(C.FRONTENDS)}, got {self.frontend!r}")
-        if self.impact_side not in model_lib.IMPACT_SIDES or (self.impact_side != "lateral"
-                                                                and self.setup != "kajzer"):
-            raise ParamError(f"impact_side must be one of {model_lib.IMPACT_SIDES}; 'medial' only for setup "
-                             f"'kajzer', got {self.impact_side!r} for setup {self.setup!r}")
-        if self.fracture not in FRACTURE_CRITERIA:
-            raise ParamError(f"fracture must be one of {FRACTURE_CRITERIA}, got {self.fracture!r}")
-        if self.engine not in ENGINES:
-            raise ParamError(f"engine must be one of {ENGINES}, got {self.engine!r}")
+        # a member is stored as its plain string: repr, hash, asdict and the cache keys are the strings'
+        for name, names in CHOICES.items():
+            object.__setattr__(self, name, names.check(name, getattr(self, name)))
+        check_impact_side(self.setup, self.impact_side)
         paramsets.load(self.param_set)   # raises ParamError naming the known sets (cached: no file read per Scenario)
-        if self.ligament_set not in ("wittek2000", "lenhart2015"):
-            raise ParamError(f"ligament_set must be 'wittek2000' or 'lenhart2015', got {self.ligament_set!r}")
-        if not (isinstance(self.timestep, (int, float)) and 1e-6 <= self.timestep <= 1e-3):
-            raise ParamError(f"timestep must be in [1e-6, 1e-3] s, got {self.timestep!r}")
-        if not (isinstance(self.duration, (int, float)) and 0 < self.duration <= 1.0):
-            raise ParamError(f"duration must be in (0, 1] s, got {self.duration!r}")
+        for name, rng in RANGES.items():
+            if getattr(self, name) not in rng:
+                raise ParamError(f"{name} must be in {rng}, got {getattr(self, name)!r}")
         if isinstance(self.record, str) or not isinstance(self.record, (tuple, list)):
             raise ParamError(f"record must be a tuple of channel names, got {self.record!r}; "
                              f"known: {', '.join(CHANNELS)}")
@@ -122,8 +165,9 @@ class Scenario:
         for ch in self.record:
             if ch not in CHANNELS:
                 raise ParamError(f"unknown record channel {ch!r}; known: {', '.join(CHANNELS)}")
-            if ch in RIG_CHANNELS and self.setup != "kajzer":
-                raise ParamError(f"record channel {ch!r} exists only for setup 'kajzer', not {self.setup!r}")
+            if ch in RIG_CHANNELS and self.setup != Setup.KAJZER:
+                raise ParamError(f"record channel {ch!r} exists only for setup {Setup.KAJZER.value!r}, "
+                                 f"not {self.setup!r}")
         if not (isinstance(self.record_every, int) and 1 <= self.record_every <= self.nstep):
             raise ParamError(f"record_every must be an integer in [1, {self.nstep}], got {self.record_every!r}")
 
@@ -140,7 +184,7 @@ class Scenario:
 
     def model(self) -> model_lib.LegModel:
         return model_lib.build(self.anthropometry, self.ligament_set, self.ankle_locked, self.frontend,
-                               float(self.timestep), SETUP_BODY.get(self.setup, "limb"), self.impact_side)
+                               float(self.timestep), self.setup, self.impact_side)
 
     @property
     def hip_height(self) -> float:

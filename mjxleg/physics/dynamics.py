@@ -15,8 +15,8 @@ and MuJoCo C's ``mj_step1``/``mj_step2``:
 - the semi-implicit Euler step (quaternions integrated on the manifold).
 
 Why not MJX itself: MJX's generic code (``scan.body_tree`` over depth levels, small ``sum``
-reductions and batched 3x3 products) runs at ~150 us per variant-step on XLA:CPU under ``vmap``
-(measured here, mujoco-mjx 3.17, jax 0.10.2), 10x slower than MuJoCo C.  Here the tree walk is
+reductions and batched 3x3 products) runs about 10x slower than MuJoCo C on XLA:CPU under ``vmap``
+(docs/performance.md).  Here the tree walk is
 unrolled in Python over the static structure with each body's frame as per-variant scalars,
 per-body and per-dof quantities are small arrays written out component by component (no small
 reductions, gathers or scatters), constant zeros of the model (joint offsets, unit axes,
@@ -221,8 +221,8 @@ def _barrier(tree_of_values):
     """Materialise a body's frame before its children use it.
 
     XLA:CPU fuses elementwise chains into every consumer, so without a boundary each output of
-    the kinematics recomputes the whole chain from the root, per output element (measured: 2 ms
-    per step for one (3, 1024) output).  ``lax.optimization_barrier`` is expanded away before
+    the kinematics recomputes the whole chain from the root, per output element
+    (docs/performance.md#measurements-behind-the-code).  ``lax.optimization_barrier`` is expanded away before
     fusion on CPU; a ``lax.cond`` on the unbatched predicate of :func:`fence` is a real boundary
     (a conditional is never fused), and costs a few microseconds per step for the whole batch.
     Without a fence (a single unbatched call) this is the identity."""
@@ -439,7 +439,7 @@ def forward(tree: Tree, qpos, qvel, body_mass, body_inertia):
                     for k in range(3):
                         dof_axis[j.dadr + k] = tuple(1.0 if i == k else 0.0 for i in range(3))
                         dof_anchor[j.dadr + k] = anchors[j]
-                    groups.append(("none", [j.dadr + k for k in range(3)]))
+                    groups.append(("translation", [j.dadr + k for k in range(3)]))
                     r0 = j.dadr + 3
                 for k in range(3):
                     dof_axis[r0 + k] = tuple(xmat[b][i][k] for i in range(3))

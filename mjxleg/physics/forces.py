@@ -13,8 +13,8 @@ import jax.numpy as jnp
 def dot_last(a: jax.Array, b: jax.Array) -> jax.Array:
     """``sum(a * b, -1)`` written out term by term over a short last axis (2 to 6).
 
-    XLA:CPU runs small reductions over the minor axis of a batch slowly (measured: 300 us for a
-    (256, 13, 3, 3) multiply-sum against 7 us written out); the written-out sum is elementwise."""
+    XLA:CPU runs small reductions over the minor axis of a batch slowly; the written-out sum is elementwise
+    (docs/performance.md#measurements-behind-the-code)."""
     n = jnp.shape(a)[-1] if jnp.ndim(a) else jnp.shape(b)[-1]
     a, b = jnp.broadcast_arrays(a, b)
     out = a[..., 0] * b[..., 0]
@@ -44,6 +44,10 @@ def blankevoort(strain: jax.Array, stiffness: jax.Array, toe_strain: jax.Array) 
       Force in N, same shape as ``strain``.
 
     Reference: Blankevoort & Huiskes 1991, J Biomech Eng 113:263 (as implemented in OpenSim-JAM).
+
+    Example:
+      >>> float(blankevoort(0.1, 1000.0, 0.03))   # linear past the toe region: k (strain - toe / 2)
+      85.0
     """
     e = jnp.maximum(strain, 0.0)
     toe = stiffness * e * e / (2.0 * toe_strain)
@@ -85,6 +89,11 @@ def piecewise_linear(x: jax.Array, xs: jax.Array, ys: jax.Array) -> jax.Array:
     Written as ``ys[0] + sum_k slope_k * clip(x - xs[k], 0, xs[k+1] - xs[k])`` plus the last slope beyond
     ``xs[-1]``: the same values as ``jnp.interp``, but elementwise (``jnp.interp`` is a search loop,
     a while loop per call inside the rollout's step on XLA:CPU).
+
+    Example:
+      >>> import numpy as np
+      >>> float(piecewise_linear(0.015, np.array([0.0, 0.01, 0.02]), np.array([0.0, 1000.0, 3000.0])))
+      2000.0
     """
     xs, ys = jnp.asarray(xs), jnp.asarray(ys)
     dx = xs[1:] - xs[:-1]
@@ -116,7 +125,7 @@ def series_points(curve_a, curve_b, xp=jnp):
     breakpoints at the forces of both curves.  Returns ``(pen, force)`` at those ``n_a + n_b - 1`` forces,
     sorted; both curves start at force 0, so that force appears once, and a force both curves share
     appears twice.  ``xp`` as in :func:`deflection`.  The one definition of the series law:
-    :func:`series_curve` (traceable) and ``rigs.bunketorp.series`` (numpy, exact) both call it."""
+    :func:`series_curve` (traceable) and ``physics.curves.series`` (numpy, exact) both call it."""
     force = xp.sort(xp.concatenate([curve_a[1], curve_b[1][1:]]))
     return deflection(curve_a, force, xp) + deflection(curve_b, force, xp), force
 
@@ -127,7 +136,7 @@ def series_curve(curve_a, curve_b) -> jnp.ndarray:
     breakpoint forces of both curves and one point ``SERIES_END_FRACTION`` above the largest, so the last
     segment carries the combined extrapolation slope.  Where both curves share a breakpoint force, point
     ``i`` is moved ``i * SERIES_POINT_STEP`` so the penetrations increase strictly (at most a few
-    micrometres).  No validation: the curves must be valid for ``rigs.bunketorp.series`` (strictly
+    micrometres).  No validation: the curves must be valid for ``physics.curves.series`` (strictly
     increasing forces); ``tests/test_bunketorp.py`` checks the two agree."""
     a, b = jnp.asarray(curve_a), jnp.asarray(curve_b)
     _, force = series_points(a, b)

@@ -36,9 +36,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from mjxleg import constants as C
-from mjxleg.model.scenario import FRACTURE_CRITERIA
+from mjxleg.errors import ParamError
+from mjxleg.model.vocabulary import Fracture
 
-CRITERIA = FRACTURE_CRITERIA
+CRITERIA = Fracture.values()   # the Scenario's fracture laws (vocabulary.Fracture)
+STATEFUL = (Fracture.FORCE_DURATION.value, Fracture.MOMENT.value)   # the laws that carry a FractureState
 # the two segments each bending hinge joins (SECTIONS order; segment index in model.SEGMENT_BODIES):
 # femur_k+1 carries FEMUR_SECTIONS[k], tibia_k+1 carries TIBIA_SECTIONS[k] (model._limb_xml)
 HINGE_SEGMENTS = np.array([(0, 1), (1, 2), (2, 3), (4, 5), (5, 6), (6, 7), (7, 8)])
@@ -84,7 +86,7 @@ def thresholds(p, n_limbs: int):
 
     return dict(f_instant=per_hinge(p.femur_fracture_force_instant, p.tibia_fracture_force_instant),
                 f_floor=per_hinge(p.femur_fracture_force, p.tibia_fracture_force),
-                moment=per_hinge(p.femur_fracture_moment, p.tibia_fracture_moment))
+                fail_moment=per_hinge(p.femur_fracture_moment, p.tibia_fracture_moment))
 
 
 def hinge_force(segment_force):
@@ -100,18 +102,18 @@ def step(s: FractureState, force, moment, p, t, dt, criterion: str) -> FractureS
         moment (N m); p: Params; t: time at the start of the step (s); dt: step (s);
       criterion: ``"force_duration"`` or ``"moment"`` (static).
     """
-    if criterion not in CRITERIA[1:]:
-        raise ValueError(f"fracture criterion must be one of {CRITERIA[1:]}, got {criterion!r}")
+    if criterion not in STATEFUL:
+        raise ParamError(f"fracture criterion must be one of {STATEFUL}, got {criterion!r}")
     th = thresholds(p, force.shape[0])
     loaded = jax.nn.sigmoid((force - float(C.FRACTURE_ONSET_FORCE)) / float(C.FRACTURE_FORCE_WIDTH))
     load_time = s.load_time + dt * loaded
     t_fract = jnp.minimum(s.t_fract, breaking_duration(force, th["f_instant"], th["f_floor"], p.fracture_force_slope))
-    if criterion == "force_duration":
+    if criterion == Fracture.FORCE_DURATION:
         mask = jax.nn.sigmoid((load_time - t_fract) / p.fracture_width)
         hard = load_time >= t_fract
     else:
-        mask = jax.nn.sigmoid((jnp.abs(moment) - th["moment"]) / float(C.FRACTURE_MOMENT_WIDTH))
-        hard = jnp.abs(moment) >= th["moment"]
+        mask = jax.nn.sigmoid((jnp.abs(moment) - th["fail_moment"]) / float(C.FRACTURE_MOMENT_WIDTH))
+        hard = jnp.abs(moment) >= th["fail_moment"]
     initiated = jnp.maximum(s.initiated, mask)
     progress = jnp.minimum(s.progress + dt * initiated / p.fracture_decay_time, 1.0)
     t_init = jnp.where(hard & jnp.isinf(s.t_init), t, s.t_init)

@@ -120,12 +120,9 @@ def settle_knee(lm: LegModel, p: Params, iters: int = SETTLE_ITERATIONS):
     Flexion is a mechanism of the knee (only muscles set it), so it stays at the straight standing pose
     of the seeds.  Returns the 6 knee DOF values.
 
-    Hand-written rather than ``optimistix.root_find(..., optimistix.Newton(...))``, measured on the
-    default isolated limb in float32 (``optimistix`` 0.1.0): both reach the same pose (8e-8 m or rad
-    apart) and the same implicit derivative (d tz / d lig_stiffness_scale 4.1865e-4 m both), but at
-    float32 the residual never meets a 1e-6 relative tolerance, so ``optimistix.Newton`` runs to its
-    ``max_steps`` (64) and takes 1.5 ms a solve against 0.96 ms for the 30 fixed steps here, whose
-    fixed count also keeps one static loop inside the batched rollout.
+    Hand-written rather than ``optimistix.root_find(..., optimistix.Newton(...))``: measured to give the same
+    pose and implicit derivative, faster, with a fixed step count that keeps one static loop in the batched
+    rollout (docs/architecture.md#hand-written-numerics-and-the-libraries).
     """
     def residual(x):
         return knee_force(lm, p, jnp.zeros(6, x.dtype).at[SETTLE_DOFS].set(x))[SETTLE_DOFS]

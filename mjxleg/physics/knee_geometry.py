@@ -31,7 +31,7 @@ pre-elongation (``LIG_PRESTRAIN``), so the 25 % rupture strain (``LIG_RUPTURE_ST
 ``1.25 / 1.05 - 1 = 19 %`` elongation from the unloaded length.
 
 Reported ligaments are those of ``anatomy.REPORTED_LIGAMENTS``, under the names of the result
-columns (``results.LIGAMENT_COLUMNS``): ACL, PCL, LCL, MCL (the anterior/superficial bundle, seed
+columns (``LIGAMENT_COLUMNS``): ACL, PCL, LCL, MCL (the anterior/superficial bundle, seed
 002's AMCL) and PMCL (the posterior oblique bundle).
 """
 
@@ -45,12 +45,13 @@ import numpy as np
 from mjxleg import constants as C
 from mjxleg.errors import ParamError
 from mjxleg.model import anatomy
-from mjxleg.sweeps import results
+from mjxleg.model.anatomy import LIGAMENT_COLUMNS
+from mjxleg.model.vocabulary import LigamentSet
 
 CROSSING_GRID = 601     # definition: samples of the bracketing grid of find_crossings (0.1 mm over +/-30 mm)
 CROSSING_XTOL = 1e-10   # definition: absolute tolerance of each refined root (units of x)
 # model ligament name -> reported name (the result-column prefix, upper case: AMCL is the "MCL")
-REPORT_NAMES = {k.upper(): v.upper() for k, v in results.LIGAMENT_COLUMNS.items()}
+REPORT_NAMES = {k.upper(): v.upper() for k, v in LIGAMENT_COLUMNS.items()}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -96,7 +97,7 @@ def rotation_centres(anthro: C.Anthropometry) -> tuple[np.ndarray, np.ndarray]:
     return np.array([-half, 0.0, z]), np.array([half, 0.0, z])
 
 
-def knee_geometry(anthropometry: str = "us50m", ligament_set: str = "wittek2000",
+def knee_geometry(anthropometry: str = C.AnthropometryName.US50M, ligament_set: str = LigamentSet.WITTEK2000,
                   ligaments: tuple = anatomy.REPORTED_LIGAMENTS) -> KneeGeometry:
     """The knee of ``anthropometry`` (``constants.ANTHROPOMETRIES``) with ``ligament_set``'s sites.
 
@@ -108,12 +109,8 @@ def knee_geometry(anthropometry: str = "us50m", ligament_set: str = "wittek2000"
     Raises:
       ParamError: an unknown anthropometry, ligament set or ligament.
     """
-    if anthropometry not in C.ANTHROPOMETRIES:
-        raise ParamError(f"anthropometry must be one of {sorted(C.ANTHROPOMETRIES)}, got {anthropometry!r}")
-    if ligament_set not in ("wittek2000", "lenhart2015"):
-        raise ParamError(f"ligament_set must be 'wittek2000' or 'lenhart2015', got {ligament_set!r}")
-    an = C.ANTHROPOMETRIES[anthropometry]
-    g = anatomy.ligament_geometry(an, ligament_set)
+    an = C.ANTHROPOMETRIES[C.AnthropometryName.check("anthropometry", anthropometry)]
+    g = anatomy.ligament_geometry(an, LigamentSet.check("ligament_set", ligament_set))
     bad = [n for n in ligaments if n not in g.names]
     if bad:
         raise ParamError(f"ligaments must be among {g.names}, got {bad}")

@@ -19,6 +19,7 @@ from mjxleg.injury import metrics as M
 from mjxleg.model.build import LegModel
 from mjxleg.model.params import Params
 from mjxleg.model.scenario import Scenario
+from mjxleg.model.vocabulary import Setup
 from mjxleg.physics import forces as F
 from mjxleg.physics import fracture as fracture_lib
 from mjxleg.physics.knee import condyle_pairs, knee_soft_tissue, qpos_addresses
@@ -239,7 +240,7 @@ def custom_forces(lm: LegModel, sc: Scenario, p: Params, k: Kin, fs: ForceState)
     veh_force_x = -jnp.sum(f_leg[..., 0])
 
     # --- feet on the ground
-    if sc.setup in ("standing", "full_body"):
+    if sc.setup in (Setup.STANDING, Setup.FULL_BODY):
         for limb in lm.limbs:
             gp, gf = _ground_contact(lm, k, p, np.full(4, limb.foot_body), limb.foot_points, limb.foot_point_radius)
             bodies.append(np.full(4, limb.foot_body))
@@ -248,7 +249,7 @@ def custom_forces(lm: LegModel, sc: Scenario, p: Params, k: Kin, fs: ForceState)
 
     # --- the Kajzer rig: foot on the plate (fixed, or free in x), femur support screws, markers
     rig = {}
-    if lm.body == "kajzer":
+    if lm.setup == Setup.KAJZER:
         vx_plate = k.qvel[lm.plate_dof]
         gp, gf = _ground_contact(lm, k, p, np.full(4, lm.foot_body), lm.foot_points, lm.foot_point_radius, vx_plate)
         # the plate takes the reaction only when it is free (plate_free = 1); fixed, it stays at rest

@@ -12,7 +12,7 @@ gravity, the buttock mass ``butt_mass`` at the hip is the concentrated body mass
 BLE part, and the lower bumper stiffener is switched off (zero force, parked behind the bumper).
 The buttock sphere (radius ``constants.BUTTOCK_SPHERE_RADIUS`` at the hip) stands for the specimen's
 pelvis part and body mass: the hood edge strikes it, and the hood top behind the hood edge (the
-bonnet-top contact of ``loads.bonnet_contact``) catches it (``model.build(body="standing")``).
+bonnet-top contact of ``loads.bonnet_contact``) catches it (``model.build(setup="standing")``).
 
 Soft tissue (seed 000, Fig. 6): a 10 mm compliant layer on the leg is combined in series with each
 bumper structure's characteristic (:func:`characteristic`, :func:`series_curve`), and a 30 mm layer on
@@ -29,7 +29,6 @@ also a stroke (deflection) scale.  The fit is recorded in ``mjxleg/model/data/se
 from __future__ import annotations
 
 import dataclasses
-import math
 from pathlib import Path
 from types import MappingProxyType
 from typing import Mapping, Sequence
@@ -39,25 +38,24 @@ import numpy as np
 import pandas as pd
 
 from mjxleg import constants as C
+from mjxleg.constants import AnthropometryName, FrontendName
 from mjxleg.errors import ParamError, check_range
 from mjxleg.model import data
 from mjxleg.model import params as P
 from mjxleg.model.scenario import Scenario
-from mjxleg.physics import forces as F
+from mjxleg.model.vocabulary import Fracture, LigamentSet, Setup
+from mjxleg.physics.curves import pad_curve, series, tissue_curve
 from mjxleg.physics.forces import series_curve  # noqa: F401  (re-exported: series in JAX, for the fits)
 
-TABLE_FILE = "seed000_bunketorp.csv"
-TESTS_FILE = "seed000_bunketorp_tests.csv"
 FIT_FILE = "seed000_bunketorp_fit.csv"
 
-ANTHROPOMETRY = "us50m"    # the specimens were adults; de Leva's 50th male (constants.US50M)
-FRONTEND = "shape0"        # only the drawn part radii come from the preset (bumper and hood edge 50 mm)
-LIGAMENT_SET = "wittek2000"
+ANTHROPOMETRY = AnthropometryName.US50M    # the specimens were adults; de Leva's 50th male (constants.US50M)
+FRONTEND = FrontendName.SHAPE0        # only the drawn part radii come from the preset (bumper and hood edge 50 mm)
+LIGAMENT_SET = LigamentSet.WITTEK2000
 BUMPER_TYPES = ("rigid", "less-rigid", "soft")
 # a part the rig does not have: zero force for any penetration (1 m span), parked at the largest set-back
 NO_PART_CURVE = ((0.0, 1.0), (0.0, 0.0))
 NO_PART_SETBACK = P.RANGES["lbs_setback"][1]
-BOTTOM_POINT_FRACTION = 0.1  # tissue_curve's last point: 10 % of the thickness past bottoming (a definition)
 # The fitted parameters of a bumper structure (calibration_transform): its force scale and its stroke
 # (deflection) scale, and the ranges searched (definitions: a decade of force either way of the start
 # curves and up to 5x their stroke; the stroke only where two configurations constrain it, FIT_FREE).
@@ -108,7 +106,8 @@ def configuration(name: str) -> Configuration:
     return CONFIGURATIONS[name]
 
 
-def _check_type(bumper_type: str) -> str:
+def check_bumper_type(bumper_type: str) -> str:
+    """``bumper_type`` if it is one of ``BUMPER_TYPES``, else a ParamError naming them."""
     if not isinstance(bumper_type, str) or bumper_type not in BUMPER_TYPES:
         raise ParamError(f"bumper_type must be one of {', '.join(BUMPER_TYPES)}, got {bumper_type!r}")
     return bumper_type
@@ -117,98 +116,6 @@ def _check_type(bumper_type: str) -> str:
 # ----------------------------------------------------------------------------------------------
 # Characteristics: soft-tissue layers in series with the car-front parts
 # ----------------------------------------------------------------------------------------------
-def check_curve(curve, name: str = "curve", *, strictly_increasing_force: bool = False) -> np.ndarray:
-    """A loading curve as a float array ``(2, n)``: penetration [m] (from 0, strictly increasing) and
-    force [N] (from 0, non-decreasing; strictly increasing with ``strictly_increasing_force``).
-
-    Raises:
-      ParamError: naming ``name`` and what is wrong.
-    """
-    try:
-        c = np.asarray(curve, dtype=float)
-    except (TypeError, ValueError):
-        raise ParamError(f"{name} must be a (2, n) array of numbers: penetration [m], force [N]; "
-                         f"got {curve!r}") from None
-    if c.ndim != 2 or c.shape[0] != 2 or c.shape[1] < 2:
-        raise ParamError(f"{name} must have shape (2, n >= 2): penetration [m], force [N]; got {c.shape}")
-    if not np.all(np.isfinite(c)):
-        raise ParamError(f"{name} must be finite")
-    x, y = c
-    if x[0] != 0.0 or np.any(np.diff(x) <= 0):
-        raise ParamError(f"{name} penetrations must start at 0 m and increase strictly; got {x.tolist()}")
-    if y[0] != 0.0 or np.any(np.diff(y) < 0):
-        raise ParamError(f"{name} forces must start at 0 N and never decrease; got {y.tolist()}")
-    if strictly_increasing_force and np.any(np.diff(y) <= 0):
-        raise ParamError(f"{name} forces must increase strictly to be combined in series (a flat segment has no "
-                         f"single deflection); got {y.tolist()}")
-    return c
-
-
-def series(curve_a, curve_b, *, names: tuple[str, str] = ("curve_a", "curve_b")) -> np.ndarray:
-    r"""Two force-penetration characteristics in series: the same force, the deflections added.
-
-    .. math:: d(F) = d_a(F) + d_b(F)
-
-    With piecewise-linear curves (linearly extrapolated beyond their last points, as the rollout's
-    ``forces.piecewise_linear``) the result is exactly piecewise linear with breakpoints at the union of
-    both curves' force values, so it is exact at every force, extrapolation included.  Seed 000 (Fig. 6)
-    combines the bumper with a 10 mm layer of leg soft tissue and the hood edge with a 30 mm layer of
-    thigh soft tissue this way.
-
-    Args:
-      curve_a, curve_b: ``(2, n)`` arrays (or nested sequences): penetration [m], force [N], both from 0,
-        the forces strictly increasing.
-      names: the arguments' names in error messages.
-
-    Returns:
-      ``(2, m)`` float array: penetration [m], force [N].
-
-    Raises:
-      ParamError: a malformed curve, naming it.
-
-    Example:
-      >>> c = series(((0, 0.01), (0, 1000)), ((0, 0.01), (0, 1000)))  # two 100 N/mm springs: 50 N/mm
-      >>> c[0].tolist(), c[1].tolist()
-      ([0.0, 0.02], [0.0, 1000.0])
-    """
-    a = check_curve(curve_a, names[0], strictly_increasing_force=True)
-    b = check_curve(curve_b, names[1], strictly_increasing_force=True)
-    pen, force = F.series_points(a, b, xp=np)          # float64: exact
-    keep = np.concatenate([[True], np.diff(force) > 0])  # a force both curves share, once
-    return np.stack([pen[keep], force[keep]])
-
-
-def pad_curve(curve, n: int, name: str = "curve") -> np.ndarray:
-    """The same piecewise-linear curve on ``n`` points: midpoints are inserted into the longest segments
-    (a point on a segment changes neither the curve nor its extrapolation).  Curves that batch together
-    need the same number of points.
-
-    Raises:
-      ParamError: a malformed curve, or ``n`` below its number of points.
-    """
-    c = check_curve(curve, name)
-    if not isinstance(n, (int, np.integer)) or n < c.shape[1]:
-        raise ParamError(f"n must be an integer >= the {c.shape[1]} points of {name}, got {n!r}")
-    x, y = c
-    while len(x) < n:
-        i = int(np.argmax(np.diff(x)))
-        x = np.insert(x, i + 1, 0.5 * (x[i] + x[i + 1]))
-        y = np.insert(y, i + 1, 0.5 * (y[i] + y[i + 1]))
-    return np.stack([x, y])
-
-
-def tissue_curve(stiffness: float, thickness: float,
-                 bottom_stiffness: float = float(C.BUNKETORP_TISSUE_BOTTOM_STIFFNESS)) -> np.ndarray:
-    """A soft-tissue layer: linear at ``stiffness`` [N/m] until compressed through its ``thickness`` [m],
-    then ``bottom_stiffness`` [N/m] (bone).  Returns the ``(2, 3)`` curve."""
-    for name, v in (("stiffness", stiffness), ("thickness", thickness), ("bottom_stiffness", bottom_stiffness)):
-        if not (isinstance(v, (int, float, np.floating)) and math.isfinite(v) and v > 0):
-            raise ParamError(f"{name} must be a finite number > 0, got {v!r}")
-    f1 = stiffness * thickness
-    over = BOTTOM_POINT_FRACTION * thickness   # any point on the bone line gives the same (extrapolated) curve
-    return np.array([[0.0, thickness, thickness + over], [0.0, f1, f1 + bottom_stiffness * over]])
-
-
 def leg_tissue_curve() -> np.ndarray:
     """The 10 mm leg layer of seed 000 (``constants.BUNKETORP_LEG_TISSUE_*``)."""
     return tissue_curve(float(C.BUNKETORP_LEG_TISSUE_STIFFNESS), float(C.BUNKETORP_LEG_TISSUE_THICKNESS))
@@ -226,7 +133,7 @@ TISSUE_POINTS = 3   # tissue_curve
 def structure_curve(bumper_type: str) -> np.ndarray:
     """The start characteristic of bumper ``bumper_type``'s structure alone (``constants.BUNKETORP_BUMPER_CURVES``),
     on ``STRUCTURE_POINTS`` points (so the three types batch)."""
-    return pad_curve(C.BUNKETORP_BUMPER_CURVES[_check_type(bumper_type)], STRUCTURE_POINTS,
+    return pad_curve(C.BUNKETORP_BUMPER_CURVES[check_bumper_type(bumper_type)], STRUCTURE_POINTS,
                      f"BUNKETORP_BUMPER_CURVES[{bumper_type}]")
 
 
@@ -277,12 +184,12 @@ def no_part_curve() -> np.ndarray:
 # Scenario and Params
 # ----------------------------------------------------------------------------------------------
 def scenario(*, duration: float = float(C.DEFAULT_DURATION), record: Sequence[str] = (), record_every: int = 5,
-             timestep: float = float(C.DEFAULT_TIMESTEP), fracture: str = "force_duration") -> Scenario:
+             timestep: float = float(C.DEFAULT_TIMESTEP), fracture: str = Fracture.FORCE_DURATION) -> Scenario:
     """The rig: the standing US 50th-male limb (seed 002 ligaments, ankle free) struck by a moving car front.
 
     ``fracture`` is ``Scenario.fracture``: the breakable leg of seed 000 (its force-duration criterion,
     ``mjxleg.physics.fracture``) by default, in the calibration and in the study."""
-    return Scenario(anthropometry=ANTHROPOMETRY, setup="standing", frontend=FRONTEND, ligament_set=LIGAMENT_SET,
+    return Scenario(anthropometry=ANTHROPOMETRY, setup=Setup.STANDING, frontend=FRONTEND, ligament_set=LIGAMENT_SET,
                     duration=duration, timestep=timestep, record=tuple(record), record_every=record_every,
                     fracture=fracture)
 
@@ -413,70 +320,8 @@ def plan_base(names: Sequence[str], fit: Fit | None = None) -> PlanBase:
 
 
 # ----------------------------------------------------------------------------------------------
-# Published tables (seed 000 Tables 2-6)
+# The calibration's parameters (the fit itself is the study's: studies.bunketorp1983.calibrate_bumper)
 # ----------------------------------------------------------------------------------------------
-def seed000_table() -> pd.DataFrame:
-    """Seed 000 Tables 2-6, one row per configuration (``CONFIGURATIONS`` order).
-
-    Columns: ``configuration``, ``bumper_type``, ``bumper_level_mm``, ``hood_edge_level_mm`` (Table 2);
-    ``peak_force_test_kN`` (mean of 5 tests), ``peak_force_seed_kN`` (the seed's simulation) (Table 3);
-    ``peak_accel_test_g``, ``peak_accel_seed_g`` (Table 4); ``condyle_medial_force_seed_kN``,
-    ``condyle_lateral_force_seed_kN`` (Table 5); ``mcl_strain_seed_pct`` (with ``mcl_strain_seed_relation``:
-    ``">"`` for the rigid-high ">20"), ``acl_strain_seed_pct``, ``pcl_strain_seed_pct`` (Table 6).
-    """
-    df = pd.read_csv(data.path(TABLE_FILE), comment="#")
-    return df.set_index("configuration").loc[list(CONFIGURATIONS)].reset_index()
-
-
-AIS_CODES = {"0": 0, "1": 1, "2": 2, "3-": 3, "3": 3}  # seed 000 Table 1: "3-" is reported as AIS 3
-TEST_AIS_COLUMNS = ("condyle_medial_ais", "condyle_lateral_ais", "mcl_ais", "acl_ais", "pcl_ais")
-
-
-def seed000_tests() -> pd.DataFrame:
-    """Seed 000 Tables 5 and 6: damage in each of the 5 tests per configuration.
-
-    Columns: ``configuration``, ``test`` (1-5); for each of ``TEST_AIS_COLUMNS`` the code as printed
-    (``<col>_code``: "0", "2", "3-", "3") and its AIS number (``<col>``: "3-" counts as 3); ``bone_damage``
-    ("(3)" lateral condyle fracture, "[3]" tibial fracture, "" none) and ``tibia_fractured`` (bool).
-    """
-    df = pd.read_csv(data.path(TESTS_FILE), comment="#", dtype=str, keep_default_na=False)
-    df["test"] = df["test"].astype(int)
-    for col in TEST_AIS_COLUMNS:
-        df[f"{col}_code"] = df[col]
-        df[col] = df[col].map(AIS_CODES).astype(int)
-    df["tibia_fractured"] = df["bone_damage"] == "[3]"
-    return df
-
-
-# ----------------------------------------------------------------------------------------------
-# Calibration of the bumper characteristics (mjxleg.calibrate) and its record
-# ----------------------------------------------------------------------------------------------
-# s: the calibration rollouts.  With the start stroke the less-rigid impact has a second loading after the knee
-# snaps (the femoral condyle rides over the tibial eminence, ~18 ms), whose peak is a jagged function of the
-# scales (a forward-mode derivative of -1.0e3 N against a secant of +1.0e4 N per unit force scale was seen in
-# a 30 ms window); the fitted bumpers peak at 7-17 ms.  The window covers the primary loading of all four
-# configurations; the study reports the 50 ms peaks beside it.
-CALIBRATION_DURATION = 0.025
-CALIBRATION_STEPS = 12
-# Levenberg-Marquardt damping (calibrate's gauss_newton, x the mean eigenvalue of G).  For two peaks the force and
-# stroke scales of the less-rigid bumper are nearly collinear (both move both peaks; their ratio barely changes),
-# and calibrate.GAUSS_NEWTON_DAMPING (1e-4) let the step along the weak direction hit the 1-logit cap and
-# oscillate (seen: the loss went 0.013 -> 0.026 and cycled); 0.1 converged in 4 steps (0.0064).
-CALIBRATION_DAMPING = 0.1
-# start values (SI, FIT_FREE order): the start characteristic and a tenth of its force; for the less-rigid
-# bumper also a longer stroke (a spread of starts for a 2-parameter least-squares fit)
-CALIBRATION_STARTS = MappingProxyType({"rigid": ((0.1,), (1.0,)), "less-rigid": ((0.3, 1.0), (0.6, 2.5)),
-                                       "soft": ((0.1,), (1.0,))})
-
-
-def target_forces(bumper_type: str) -> tuple[float, ...]:
-    """The Table-3 test-mean peak bumper forces (N) that bumper ``bumper_type`` is fitted to, in the order of
-    ``CALIBRATION_CONFIGURATION[bumper_type]``."""
-    tab = seed000_table().set_index("configuration")
-    return tuple(1e3 * float(tab.loc[n, "peak_force_test_kN"]) for n in CALIBRATION_CONFIGURATION[_check_type(
-        bumper_type)])
-
-
 def calibration_params(name: str) -> P.Params:
     """The calibration base of configuration ``name``: its Params with the bumper *structure* curve
     (:func:`structure_curve`) in ``bumper_curve``; :func:`calibration_transform` makes the characteristic."""
@@ -490,36 +335,6 @@ def calibration_transform(p: P.Params, values: Mapping) -> P.Params:
     leg tissue (:func:`characteristic`).  Traced; one function for every type, so the fits share compiles."""
     return dataclasses.replace(p, bumper_curve=characteristic(p.bumper_curve, values[FORCE_SCALE],
                                                              values.get(STROKE_SCALE, 1.0)))
-
-
-def calibrate_bumper(bumper_type: str, *, steps: int = CALIBRATION_STEPS, starts=None,
-                     duration: float = CALIBRATION_DURATION, verbose: bool = False):
-    """Fit bumper ``bumper_type``'s structure scales (``FIT_FREE[bumper_type]``) so that the peak bumper forces of
-    its configurations (``CALIBRATION_CONFIGURATION[bumper_type]``) match the Table-3 test means.
-
-    The hard peaks are fitted (``smooth=False``: the references are measured peaks) by Levenberg-Marquardt
-    (``CALIBRATION_DAMPING``) on
-    ``mse_rel`` from ``starts`` (default ``CALIBRATION_STARTS[bumper_type]``) in one compiled step, through
-    :func:`calibration_transform`; the less-rigid bumper is a multi-case calibration of its two configurations.
-    No rupture is fitted, so the rupture mask is not annealed (``damage_width=(sharp, sharp)``).
-    Returns the :class:`mjxleg.calibration.CalibrationResult`.
-    """
-    from mjxleg.calibration import GAUSS_NEWTON_OPTIMIZER, calibrate
-
-    names = CALIBRATION_CONFIGURATION[_check_type(bumper_type)]
-    free = FIT_FREE[bumper_type]
-    targets = target_forces(bumper_type)
-    if len(names) == 1:
-        p0, reference = calibration_params(names[0]), {"bumper_force": targets[0]}
-    else:
-        p0, reference = P.stack([calibration_params(n) for n in names]), [{"bumper_force": t} for t in targets]
-    sharp = float(np.asarray(p0.damage_width).reshape(-1)[0])  # as calibrate reads it, so wide == sharp exactly
-    st = np.asarray(CALIBRATION_STARTS[bumper_type] if starts is None else starts, float).reshape(-1, len(free))
-    return calibrate(scenario(duration=duration), p0, free=list(free), reference=reference, steps=steps,
-                     starts=st, bounds={n: FIT_BOUNDS[n] for n in free}, smooth=False, loss="mse_rel",
-                     optimizer=GAUSS_NEWTON_OPTIMIZER, gauss_newton=CALIBRATION_DAMPING,
-                     damage_width=(sharp, sharp), verbose=verbose, print_every=1 if verbose else None,
-                     transform=calibration_transform)
 
 
 FIT_COLUMNS = ("bumper_type", "fitted_to", "target_peak_force_kN", "model_peak_force_kN", FORCE_SCALE,

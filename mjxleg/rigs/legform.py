@@ -34,7 +34,7 @@ EEVC measures, as this module defines them (``peak_*`` are peaks of the magnitud
 
 Usage::
 
-    >>> from mjxleg import legform
+    >>> from mjxleg.rigs import legform
     >>> df = legform.simulate("shape1", [0.479, 0.519], duration=0.02)   # doctest: +SKIP
 """
 
@@ -52,6 +52,7 @@ import numpy as np
 import pandas as pd
 
 from mjxleg import constants as C
+from mjxleg.constants import FrontendName
 from mjxleg.errors import ParamError, check_range
 from mjxleg.injury import criteria
 from mjxleg.injury import metrics as M
@@ -325,8 +326,8 @@ def rig(timestep: float, nstep: int, fe_radius: tuple, record: bool = False) -> 
     time loop, batching and compile run it.  ``fe_radius``: the three part radii (m).
 
     A batch runs as ``vmap`` of the one-variant ``scan`` (``batch_axis=None``), the form the legform's results
-    were made with: the ``vmap`` inside the ``scan`` changes them in float32 rounding (measured: 1.3e-6
-    relative in the CFC 180 peak acceleration of a batch of two)."""
+    were made with: the ``vmap`` inside the ``scan`` changes them in float32 rounding
+    (docs/performance.md#measurements-behind-the-code)."""
     lf = build(timestep)
     m = import_mjx().put_model(lf.mj, impl="jax")
     r = np.asarray(fe_radius)
@@ -373,7 +374,7 @@ def _batch(frontend: str, variants, speed) -> P.Params:
     return pb
 
 
-def simulate(frontend: str = "shape1", variants: Sequence[float] | P.Params | None = None, *,
+def simulate(frontend: str = FrontendName.SHAPE1, variants: Sequence[float] | P.Params | None = None, *,
              speed=None, knee_height: float = KNEE_HEIGHT, duration: float = 0.025, timestep: float = 1e-4,
              histories: bool = False):
     """Batched EEVC WG17 legform-to-bumper impacts: one compiled rollout of ``rig`` over the variants (the
@@ -443,7 +444,7 @@ def simulate(frontend: str = "shape1", variants: Sequence[float] | P.Params | No
     return df
 
 
-def simulate_c(p: P.Params, *, frontend: str = "shape1", knee_height: float = KNEE_HEIGHT, nstep: int = 100,
+def simulate_c(p: P.Params, *, frontend: str = FrontendName.SHAPE1, knee_height: float = KNEE_HEIGHT, nstep: int = 100,
                timestep: float = 1e-4):
     """The same impact in MuJoCo C (``rollout.reference.run_c``: ``mj_step1`` -> ``custom_forces`` fed from
     ``MjData`` -> ``mj_step2``, the order of ``physics_step``), one unbatched variant, for the MJX-against-C test.

@@ -103,9 +103,8 @@ def run_batch(rig: Rig, xb, checkpoint: bool = False):
     def one(c, x):
         return rig.make_step(rig.prepare(x))(c, None)
 
-    # The carry holds the batch on its axis ``rig.batch_axis``.  The human limb's last axis (-1) was
-    # measured no faster than the leading axis (XLA:CPU picks its own layouts); kept as it is what the
-    # tests ran (follow-up: drop it).
+    # The carry holds the batch on its axis ``rig.batch_axis`` (the human limb's: the last axis, no faster than the
+    # leading one, docs/performance.md#measurements-behind-the-code).
     ax = rig.batch_axis
     to_ax = functools.partial(jax.tree_util.tree_map, lambda x: jnp.moveaxis(x, 0, ax))
     first = functools.partial(jax.tree_util.tree_map, lambda x: jnp.moveaxis(x, ax, 0))

@@ -1,9 +1,9 @@
-"""MuJoCo C reference rollouts, with the custom forces of the MJX rollout.
+"""MuJoCo C reference rollouts, with the custom forces of our rollout.
 
-Used by the tests (MJX against MuJoCo C) and for quick single-variant debugging.  :func:`run_c` is the
-loop every rig shares: each step is ``mj_step1`` -> the rig's force laws (the very JAX functions its MJX
-rollout uses, jitted, fed from ``MjData``) -> ``mj_step2``, which is the order of
-``rollout.step.mjx_step``.  :func:`simulate_c` is the human limb's.
+Used by the tests (our rollout, either engine, against MuJoCo C) and for quick single-variant debugging.
+:func:`run_c` is the loop every rig shares: each step is ``mj_step1`` -> the rig's force laws (the very JAX
+functions its rollout uses, jitted, fed from ``MjData``) -> ``mj_step2``, which is the order of the rollout's
+step (``rollout.step.mjx_step`` and the default engine's ``physics.dynamics``).  :func:`simulate_c` is the human limb's.
 """
 
 from __future__ import annotations

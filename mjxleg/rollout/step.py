@@ -28,6 +28,7 @@ from mjxleg.injury import metrics as M
 from mjxleg.model.build import SECTIONS, LegModel, buttock_inertia
 from mjxleg.model.params import Params
 from mjxleg.model.scenario import Scenario
+from mjxleg.model.vocabulary import Engine, Fracture, Setup
 from mjxleg.physics import dynamics
 from mjxleg.physics import forces as F
 from mjxleg.physics import fracture as fracture_lib
@@ -49,7 +50,7 @@ SOFT_PEAK_TEMPERATURE = {k: float(v) for k, v in C.SOFT_PEAK_TEMPERATURE.items()
 def base_model(lm: LegModel, sc: Scenario):
     """The model arrays the steps of ``sc.engine`` read: ``dynamics.ModelArrays`` of ``lm.mj`` for the default
     ``"tree"`` (no ``mujoco.mjx`` import), ``mjx.put_model(lm.mj)`` for ``"mjx"``."""
-    if sc.engine == "tree":
+    if sc.engine == Engine.TREE:
         return dynamics.ModelArrays.of(lm.mj)
     return import_mjx().put_model(lm.mj, impl="jax")
 
@@ -93,7 +94,7 @@ def _impact_point(lm: LegModel, p: Params):
 
 def initial_carry(lm: LegModel, sc: Scenario, m, p: Params) -> Carry:
     """State at t = 0: knee settled, leg (isolated) or vehicle (standing) at ``p.speed``."""
-    tree = dynamics.tree_of(lm.mj) if sc.engine == "tree" else None
+    tree = dynamics.tree_of(lm.mj) if sc.engine == Engine.TREE else None
     mjx = None if tree is not None else import_mjx()
     d = dynamics.initial_state(tree, m.body_mass.dtype) if tree is not None else mjx.make_data(m)
     q_knee = settle_knee(lm, p).astype(d.qpos.dtype)
@@ -101,7 +102,7 @@ def initial_carry(lm: LegModel, sc: Scenario, m, p: Params) -> Carry:
     for limb in lm.limbs:
         d = d.replace(qpos=d.qpos.at[qpos_addresses(lm, limb.knee_dof)].set(q_knee))
     dtype = d.qpos.dtype
-    if sc.setup == "isolated":
+    if sc.setup == Setup.ISOLATED:
         d = d.replace(qvel=d.qvel.at[0].set(-p.speed))
         veh_v = jnp.zeros((), dtype)
     else:
@@ -122,7 +123,7 @@ def initial_carry(lm: LegModel, sc: Scenario, m, p: Params) -> Carry:
         l_init_all.append(F.safe_norm(pt - pf))
     strain_all = jnp.stack(l_init_all) / jnp.asarray(lm.ligaments.rest_length, dtype) - 1.0
     l_init, strain0 = l_init_all[0], strain_all[0]
-    frac = None if sc.fracture == "none" else fracture_lib.initial_state((len(lm.limbs), len(SECTIONS)), dtype)
+    frac = None if sc.fracture == Fracture.NONE else fracture_lib.initial_state((len(lm.limbs), len(SECTIONS)), dtype)
     fs = ForceState(jnp.asarray(veh_x0, dtype), veh_v, jnp.zeros((3, len(lm.contact_body)), dtype), strain_all, frac)
     z = functools.partial(jnp.zeros, dtype=dtype)
     peaks = dict(part_force=z(3), section_moment=z(7), lig_elongation=z(lm.nlig), lig_strain=strain0,
@@ -132,7 +133,7 @@ def initial_carry(lm: LegModel, sc: Scenario, m, p: Params) -> Carry:
     soft = dict(section_moment=jnp.full(7, ninf, dtype), lig_elongation=jnp.full(lm.nlig, ninf, dtype),
                 part_force=jnp.full(3, ninf, dtype), rupture_time=jnp.zeros(lm.nlig, dtype))
     marker0 = jnp.zeros((3, 3), dtype)
-    if lm.body == "kajzer":
+    if lm.setup == Setup.KAJZER:
         marker0, _ = attached_points(lm, k, lm.marker_body, lm.marker_local)
         peaks.update(rig_shear=jnp.full((), -jnp.inf, dtype), rig_bending=jnp.full((), -jnp.inf, dtype),
                      rig_bending_min=jnp.full((), jnp.inf, dtype), support_force=jnp.full(2, -jnp.inf, dtype))
@@ -148,7 +149,7 @@ def next_force_state(sc: Scenario, p: Params, fs: ForceState, aux: dict, t0) -> 
     the vehicle (explicit in its velocity), the front-end and ligament peaks, and the fracture state
     (the loads of this step advance the damage used from the next step on).  Shared by the MJX
     rollout and the MuJoCo C reference (``mjxleg.rollout.reference``)."""
-    inv_mass = 0.0 if sc.setup == "isolated" else 1.0 / p.vehicle_mass
+    inv_mass = 0.0 if sc.setup == Setup.ISOLATED else 1.0 / p.vehicle_mass
     veh_v = fs.veh_v + aux["veh_force_x"] * inv_mass * sc.timestep
     veh_x = fs.veh_x + veh_v * sc.timestep
     frac = fs.fracture
@@ -192,7 +193,7 @@ def physics_step(lm: LegModel, sc: Scenario, m, p: Params, d, fs: ForceState):
     ``d`` is a ``dynamics.State`` (engine ``"tree"``) or an ``mjx.Data`` (engine ``"mjx"``).
     """
     t0 = d.time
-    if sc.engine == "tree":
+    if sc.engine == Engine.TREE:
         tree = dynamics.tree_of(lm.mj)
         k, s1 = kinematics(lm, tree, m, d)
         qfrc, xfrc, aux = custom_forces(lm, sc, p, k, fs)
@@ -231,13 +232,14 @@ def make_step(lm: LegModel, sc: Scenario, m, p: Params):
             fe_pen=jnp.maximum(pk["fe_pen"], jnp.max(aux["fe_pen"])),
         )
         soft = dict(
-            section_moment=M.update_soft_peak(c.soft["section_moment"], jnp.abs(aux["section_moment"]), T["moment"]),
-            lig_elongation=M.update_soft_peak(c.soft["lig_elongation"], peaks["lig_elongation"], T["elongation"]),
+            section_moment=M.update_soft_peak(c.soft["section_moment"], jnp.abs(aux["section_moment"]),
+                                              T["section_moment"]),
+            lig_elongation=M.update_soft_peak(c.soft["lig_elongation"], peaks["lig_elongation"], T["lig_elongation"]),
             part_force=M.update_soft_peak(c.soft["part_force"], aux["part_force"], T["force"]),
             rupture_time=M.update_soft_rupture_time(c.soft["rupture_time"], aux["lig_damage"], dt),
         )
         rig_ch = {}
-        if lm.body == "kajzer":
+        if lm.setup == Setup.KAJZER:
             shear, bend = M.kajzer_shear_and_bending(aux["marker_pos"], c.marker0, float(C.KAJZER_MARKER_G))
             peaks.update(rig_shear=jnp.maximum(pk["rig_shear"], shear),
                          rig_bending=jnp.maximum(pk["rig_bending"], bend),
@@ -272,13 +274,13 @@ def finalize(lm: LegModel, c: Carry, dt: float) -> dict:
         out[f"soft_{part}_force"] = T["force"] * c.soft["part_force"][i]
     for i, s in enumerate(SECTIONS):
         out[f"{s}_moment"] = pk["section_moment"][i]
-        out[f"soft_{s}_moment"] = T["moment"] * c.soft["section_moment"][i]
+        out[f"soft_{s}_moment"] = T["section_moment"] * c.soft["section_moment"][i]
     # strain reported as seed 004 reads elongation: at rupture, or the maximum if intact
     strain_rep = M.strain_at_rupture_or_max(c.lig_l_init, pk["lig_elongation"], jnp.asarray(lm.ligaments.rest_length))
     for i, n in enumerate(lm.ligaments.names):
         key = n.lower()
         out[f"{key}_elongation"] = pk["lig_elongation"][i]
-        out[f"soft_{key}_elongation"] = T["elongation"] * c.soft["lig_elongation"][i]
+        out[f"soft_{key}_elongation"] = T["lig_elongation"] * c.soft["lig_elongation"][i]
         out[f"{key}_strain"] = strain_rep[i]
         out[f"{key}_peak_strain"] = pk["lig_strain"][i]
         out[f"{key}_rupture_time"] = c.t_rupture[i]

@@ -8,7 +8,7 @@ and at ``OFFSETS_MM`` from it, at 40 km/h (``Params.speed``).  Models (``MODELS`
 * ``isolated_0kg``, ``isolated_28kg``, ``isolated_calibrated``: the isolated limb of seed 004
   (``setup="isolated"``: the limb launched at the front-end, which does not slow down) with 0 kg, about
   half the upper body (``constants.BUMPER_STUDY_HALF_UPPER_BODY_MASS``) and the gradient-calibrated
-  buttock mass of the ``buttock_mass`` study (``constants.BUMPER_STUDY_CALIBRATED_BUTTOCK_MASS``) at the hip;
+  buttock mass of the ``buttock_mass`` study (:func:`calibrated_buttock_mass`, its recorded result) at the hip;
 * ``eevc_legform``: ``mjxleg.rigs.legform`` (rigid segments, its knee of one shearing and one bending element).
 
 Human variants (``VARIANTS``): ``baseline``; ``rigid_bones`` (bone bending stiffness x
@@ -41,25 +41,50 @@ import pandas as pd
 
 from mjxleg import constants as C
 from mjxleg import rollout
+from mjxleg.constants import AnthropometryName, FrontendName
 from mjxleg.errors import ParamError
 from mjxleg.injury import criteria
+from mjxleg.model import data
 from mjxleg.model import params as P
 from mjxleg.model.scenario import Scenario
+from mjxleg.model.vocabulary import Setup
 from mjxleg.rigs import legform
 from mjxleg.sweeps import results
 from mjxleg.viz import plots
 
 DESCRIPTION = ("EEVC WG17 legform vs the human limb (full body, isolated 0/28 kg/calibrated; rigid bones, locked "
                "ankle) struck by a simplified bumper at the knee and +/-40, +/-80 mm, 40 km/h")
-ANTHROPOMETRY = "cn50m"     # the pedestrian of seed 004 and of the buttock_mass study
-FRONTEND = "shape1"         # its bumper part: radius, curve (constants.FRONTENDS)
+ANTHROPOMETRY = AnthropometryName.CN50M     # the pedestrian of seed 004 and of the buttock_mass study
+FRONTEND = FrontendName.SHAPE1         # its bumper part: radius, curve (constants.FRONTENDS)
 OFFSETS_MM = (-80.0, -40.0, 0.0, 40.0, 80.0)   # study brief: bumper centre from the knee height
 QUICK_OFFSETS_MM = (-80.0, 80.0)
 MODELS = ("full_body", "isolated_0kg", "isolated_28kg", "isolated_calibrated", "eevc_legform")
 QUICK_MODELS = ("isolated_0kg", "eevc_legform")
 VARIANTS = ("baseline", "rigid_bones", "locked_ankle")
 ISOLATED_MASS = {"isolated_0kg": 0.0, "isolated_28kg": float(C.BUMPER_STUDY_HALF_UPPER_BODY_MASS),
-                 "isolated_calibrated": float(C.BUMPER_STUDY_CALIBRATED_BUTTOCK_MASS)}
+                 "isolated_calibrated": None}   # None: calibrated_buttock_mass(), read when the study runs
+CALIBRATED_MASS_FILE = "buttock_mass_gradient_optimum.csv"
+
+
+def calibrated_buttock_mass(frontend: str = FRONTEND, anthropometry: str = ANTHROPOMETRY,
+                            param_set: str | None = None) -> float:
+    """The buttock mass (kg) the ``buttock_mass`` study calibrated by gradient for ``frontend``, as recorded in
+    ``mjxleg/model/data/buttock_mass_gradient_optimum.csv`` (provenance in its header).
+
+    Raises:
+      ParamError: no recorded result for that front-end, anthropometry and parameter set.
+    """
+    from mjxleg.model import paramsets
+
+    param_set = paramsets.DEFAULT if param_set is None else param_set
+    df = pd.read_csv(data.path(CALIBRATED_MASS_FILE), comment="#")
+    row = df[(df["frontend"] == frontend) & (df["anthropometry"] == anthropometry) & (df["param_set"] == param_set)]
+    if len(row) != 1:
+        raise ParamError(f"{CALIBRATED_MASS_FILE} has no buttock mass for frontend={frontend!r}, anthropometry="
+                         f"{anthropometry!r}, param_set={param_set!r}; rerun `mjxleg run buttock_mass`")
+    return float(row["gradient_optimal_kg"].iloc[0])
+
+
 DURATION = 0.040            # s: the knee shear and bending peak within it (the legform by ~20 ms)
 QUICK_DURATION = 0.005
 PARKED_SETBACK = P.RANGES["ble_setback"][1]   # m: the BLE and stiffener this far behind the bumper face
@@ -92,8 +117,8 @@ def _human_cases(models, quick: bool) -> list[tuple[Scenario, list[dict]]]:
     rigid = float(C.BUMPER_STUDY_RIGID_BONE_SCALE)
     bone = float(P.default_params(FRONTEND).bone_stiffness_scale)   # the parameter set's (calibrated) EI scale
     out = []
-    for setup in ("isolated", "full_body"):
-        names = [m for m in models if (m == "full_body") == (setup == "full_body")]
+    for setup in (Setup.ISOLATED, Setup.FULL_BODY):
+        names = [m for m in models if (m == "full_body") == (setup == Setup.FULL_BODY)]
         if not names:
             continue
         for locked in (False, True):
@@ -108,7 +133,8 @@ def _human_cases(models, quick: bool) -> list[tuple[Scenario, list[dict]]]:
                     for off in _offsets(quick):
                         ov = {"bone_stiffness_scale": rigid * bone if v == "rigid_bones" else bone}
                         if m in ISOLATED_MASS:
-                            ov["butt_mass"] = ISOLATED_MASS[m]
+                            ov["butt_mass"] = (calibrated_buttock_mass() if ISOLATED_MASS[m] is None
+                                               else ISOLATED_MASS[m])
                         rows.append(dict(model=m, variant=v, bumper_offset_mm=off, knee_height_mm=1e3 * kh,
                                          params=simplified_bumper(kh + 1e-3 * off, **ov)))
             sc = Scenario(anthropometry=ANTHROPOMETRY, setup=setup, frontend=FRONTEND, duration=dur,

@@ -38,6 +38,7 @@ import json
 import math
 import time
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 import pandas as pd
@@ -90,6 +91,63 @@ def render_plan(quick: bool = False):
 
 
 # ----------------------------------------------------------------------------------------------
+# The fit of the bumper characteristics (mjxleg.calibrate)
+# ----------------------------------------------------------------------------------------------
+# s: the calibration rollouts.  The window covers the primary loading of all four configurations and stops
+# before the less-rigid impact's second loading (the knee snapping over the eminence), whose peak is a jagged
+# function of the scales (docs/studies/bunketorp.md); the study reports the 50 ms peaks beside it.
+CALIBRATION_DURATION = 0.025
+CALIBRATION_STEPS = 12
+# Levenberg-Marquardt damping (calibrate's gauss_newton, x the mean eigenvalue of G): the less-rigid bumper's
+# force and stroke scales are nearly collinear, and the default damping let the step along the weak direction
+# oscillate (docs/studies/bunketorp.md).
+CALIBRATION_DAMPING = 0.1
+# start values (SI, bunketorp.FIT_FREE order): the start characteristic and a tenth of its force; for the less-rigid
+# bumper also a longer stroke (a spread of starts for a 2-parameter least-squares fit)
+CALIBRATION_STARTS = MappingProxyType({"rigid": ((0.1,), (1.0,)), "less-rigid": ((0.3, 1.0), (0.6, 2.5)),
+                                       "soft": ((0.1,), (1.0,))})
+
+
+def target_forces(bumper_type: str) -> tuple[float, ...]:
+    """The Table-3 test-mean peak bumper forces (N) that bumper ``bumper_type`` is fitted to, in the order of
+    ``bunketorp.CALIBRATION_CONFIGURATION[bumper_type]``."""
+    tab = published.seed000_table().set_index("configuration")
+    names = bunketorp.CALIBRATION_CONFIGURATION[bunketorp.check_bumper_type(bumper_type)]
+    return tuple(1e3 * float(tab.loc[n, "peak_force_test_kN"]) for n in names)
+
+
+def calibrate_bumper(bumper_type: str, *, steps: int = CALIBRATION_STEPS, starts=None,
+                     duration: float = CALIBRATION_DURATION, verbose: bool = False):
+    """Fit bumper ``bumper_type``'s structure scales (``bunketorp.FIT_FREE[bumper_type]``) so that the peak bumper
+    forces of its configurations (``bunketorp.CALIBRATION_CONFIGURATION[bumper_type]``) match the Table-3 test means.
+
+    The hard peaks are fitted (``smooth=False``: the references are measured peaks) by Levenberg-Marquardt
+    (``CALIBRATION_DAMPING``) on
+    ``mse_rel`` from ``starts`` (default ``CALIBRATION_STARTS[bumper_type]``) in one compiled step, through
+    ``bunketorp.calibration_transform``; the less-rigid bumper is a multi-case calibration of its two configurations.
+    No rupture is fitted, so the rupture mask is not annealed (``damage_width=(sharp, sharp)``).
+    Returns the :class:`mjxleg.calibration.CalibrationResult`.
+    """
+    from mjxleg.calibration import GAUSS_NEWTON_OPTIMIZER, calibrate
+
+    names = bunketorp.CALIBRATION_CONFIGURATION[bunketorp.check_bumper_type(bumper_type)]
+    free = bunketorp.FIT_FREE[bumper_type]
+    targets = target_forces(bumper_type)
+    if len(names) == 1:
+        p0, reference = bunketorp.calibration_params(names[0]), {"bumper_force": targets[0]}
+    else:
+        p0 = P.stack([bunketorp.calibration_params(n) for n in names])
+        reference = [{"bumper_force": t} for t in targets]
+    sharp = float(np.asarray(p0.damage_width).reshape(-1)[0])  # as calibrate reads it, so wide == sharp exactly
+    st = np.asarray(CALIBRATION_STARTS[bumper_type] if starts is None else starts, float).reshape(-1, len(free))
+    return calibrate(bunketorp.scenario(duration=duration), p0, free=list(free), reference=reference, steps=steps,
+                     starts=st, bounds={n: bunketorp.FIT_BOUNDS[n] for n in free}, smooth=False, loss="mse_rel",
+                     optimizer=GAUSS_NEWTON_OPTIMIZER, gauss_newton=CALIBRATION_DAMPING,
+                     damage_width=(sharp, sharp), verbose=verbose, print_every=1 if verbose else None,
+                     transform=bunketorp.calibration_transform)
+
+
+# ----------------------------------------------------------------------------------------------
 # 1. calibration
 # ----------------------------------------------------------------------------------------------
 def _key(bumper_type: str) -> dict:
@@ -102,10 +160,10 @@ def _key(bumper_type: str) -> dict:
             h.update(f.encode())
             h.update(np.ascontiguousarray(np.asarray(getattr(p, f)), dtype=np.float64).tobytes())
     return {"bumper_type": bumper_type, "fitted_to": list(names),
-            "target_N": list(bunketorp.target_forces(bumper_type)), "free": list(bunketorp.FIT_FREE[bumper_type]),
-            "params_sha256": h.hexdigest(), "steps": bunketorp.CALIBRATION_STEPS,
-            "starts": [list(x) for x in bunketorp.CALIBRATION_STARTS[bumper_type]],
-            "damping": bunketorp.CALIBRATION_DAMPING, "duration_s": bunketorp.CALIBRATION_DURATION}
+            "target_N": list(target_forces(bumper_type)), "free": list(bunketorp.FIT_FREE[bumper_type]),
+            "params_sha256": h.hexdigest(), "steps": CALIBRATION_STEPS,
+            "starts": [list(x) for x in CALIBRATION_STARTS[bumper_type]],
+            "damping": CALIBRATION_DAMPING, "duration_s": CALIBRATION_DURATION}
 
 
 def _joined(values, fmt: str = "{:g}") -> str:
@@ -119,7 +177,7 @@ def _calibrate(bumper_type: str, store: Path) -> dict:
     if done.get(bumper_type, {}).get("key") == key:
         print(f"[bunketorp1983] {bumper_type}: calibration reused from {store}")
         return done[bumper_type]["result"]
-    r = bunketorp.calibrate_bumper(bumper_type, verbose=True)
+    r = calibrate_bumper(bumper_type, verbose=True)
     rows = lambda a: "; ".join(_joined(x, "{:.5g}") for x in a)  # noqa: E731  (one start per ';')
     res = dict(bumper_type=bumper_type, fitted_to=" ".join(key["fitted_to"]),
                target_peak_force_kN=_joined(np.asarray(key["target_N"]) / 1e3),
@@ -145,7 +203,7 @@ def _provenance_header(cal: pd.DataFrame) -> str:
         f"Each row: mjxleg.calibrate of the free scales (column free) of the bumper structure, {bunketorp.FORCE_SCALE} "
         f"on its forces and {bunketorp.STROKE_SCALE} on its penetrations (1 = not fitted), then in series with the "
         "10 mm leg tissue (bunketorp.calibration_transform), on the configurations fitted_to,",
-        f"Levenberg-Marquardt (calibrate.GAUSS_NEWTON_OPTIMIZER, damping {bunketorp.CALIBRATION_DAMPING:g}), loss "
+        f"Levenberg-Marquardt (mjxleg.calibration.GAUSS_NEWTON_OPTIMIZER, damping {CALIBRATION_DAMPING:g}), loss "
         f"mse_rel of the hard peak bumper forces, {int(cal['steps'].iloc[0])} steps from the starts listed "
         f"(start_values, one start per ';'), the best start kept; rollouts of "
         f"{cal['calibration_duration_ms'].iloc[0]:g} ms.",
@@ -156,7 +214,7 @@ def _provenance_header(cal: pd.DataFrame) -> str:
 
 def _start_rows(fit: dict, source: str) -> pd.DataFrame:
     return pd.DataFrame([{"bumper_type": t, "fitted_to": " ".join(bunketorp.CALIBRATION_CONFIGURATION[t]),
-                          "target_peak_force_kN": _joined(np.asarray(bunketorp.target_forces(t)) / 1e3),
+                          "target_peak_force_kN": _joined(np.asarray(target_forces(t)) / 1e3),
                           **{n: fit.get(t, {}).get(n, 1.0) for n in bunketorp.FIT_BOUNDS}, "source": source}
                          for t in bunketorp.BUMPER_TYPES])
 
@@ -169,7 +227,7 @@ def _codes(tests: pd.DataFrame, name: str, col: str) -> str:
 
 
 def impact_accel_peaks(t_s: np.ndarray, accel: np.ndarray,
-                       window_s: float = bunketorp.CALIBRATION_DURATION) -> tuple[float, float, float]:
+                       window_s: float = CALIBRATION_DURATION) -> tuple[float, float, float]:
     """Peak leg acceleration at impact level in the impact direction (+x, the direction the car pushes): unfiltered,
     SAE J211 CFC 180 filtered (``metrics.cfc_filter``), and unfiltered within the first ``window_s`` (the primary
     bumper loading), in m/s^2, from a history sampled every step.
@@ -191,7 +249,7 @@ def _first_rupture(r: pd.Series) -> tuple[str, float]:
     return k.upper(), hit[k]
 
 
-def primary_peak(t_s: np.ndarray, force: np.ndarray, window_s: float = bunketorp.CALIBRATION_DURATION) -> float:
+def primary_peak(t_s: np.ndarray, force: np.ndarray, window_s: float = CALIBRATION_DURATION) -> float:
     """Peak of a bumper-force history within its first ``window_s`` (the primary bumper loading, the window the
     calibration fits), in the unit of ``force``."""
     t, f = np.asarray(t_s, float), np.asarray(force, float)
@@ -203,9 +261,9 @@ def _summary(df: pd.DataFrame, fit: dict, roles: dict, accel: dict | None = None
     """One row per configuration (``COLUMNS``); ``accel``: variant -> (unfiltered, CFC 180) impact-direction peaks
     in m/s^2 (:func:`impact_accel_peaks`), default the row's ``|a|`` peaks; ``primary``: variant -> peak bumper
     force in the calibration window (N, :func:`primary_peak`), default NaN."""
-    tab = bunketorp.seed000_table().set_index("configuration")
+    tab = published.seed000_table().set_index("configuration")
     g0 = float(C.G0)
-    tests = bunketorp.seed000_tests()
+    tests = published.seed000_tests()
     out = []
     for i, (_, r) in enumerate(df.iterrows()):
         name = r["configuration"]
@@ -397,11 +455,11 @@ def comparison(summary: pd.DataFrame) -> list[str]:
         ok = abs(r["peak_force_err_pct"]) <= 100 * FORCE_TOLERANCE
         lines.append(f"{n}: peak bumper force {r['peak_force_kN']:.2f} kN vs tests {r['peak_force_test_kN']:.1f} kN "
                      f"({r['peak_force_err_pct']:+.1f} %, {r['bumper_fit']}: {'within' if ok else 'OUTSIDE'} "
-                     f"{100 * FORCE_TOLERANCE:.0f} %; first {1e3 * bunketorp.CALIBRATION_DURATION:g} ms: "
+                     f"{100 * FORCE_TOLERANCE:.0f} %; first {1e3 * CALIBRATION_DURATION:g} ms: "
                      f"{r['peak_force_primary_kN']:.2f} kN); seed simulation {r['peak_force_seed_kN']:.1f} kN")
         lines.append(f"{n}: peak leg acceleration (impact direction) {r['peak_accel_g']:.0f} g (CFC {C.ACCEL_CFC}: "
                      f"{r['peak_accel_cfc180_g']:.0f} g; peak |a| {r['peak_accel_abs_g']:.0f} g; first "
-                     f"{1e3 * bunketorp.CALIBRATION_DURATION:g} ms {r['peak_accel_primary_g']:.0f} g) vs seed "
+                     f"{1e3 * CALIBRATION_DURATION:g} ms {r['peak_accel_primary_g']:.0f} g) vs seed "
                      f"simulation {r['peak_accel_seed_g']:.0f} g "
                      f"{_verdict(r['peak_accel_g'], r['peak_accel_seed_g'])}, tests {r['peak_accel_test_g']:.0f} g "
                      f"{_verdict(r['peak_accel_g'], r['peak_accel_test_g'])}")

@@ -28,9 +28,8 @@ import pandas as pd
 
 from mjxleg import constants
 from mjxleg.model import published as _published
+from mjxleg.model.published import MEAN_COLUMN, RELERR_PREFIX
 
-RELERR_PREFIX = "relerr_"
-MEAN_COLUMN = "mean_relerr"
 # columns of an "optimal" table (plot_optimal_mass): column -> legend label
 OPTIMAL_COLUMNS = {
     "grid_optimal_kg": "grid: min mean error",

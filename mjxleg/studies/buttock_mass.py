@@ -30,10 +30,12 @@ import pandas as pd
 
 from mjxleg import constants as C
 from mjxleg.calibration import GAUSS_NEWTON_DAMPING, GAUSS_NEWTON_OPTIMIZER, calibrate, loss_and_grad
+from mjxleg.constants import AnthropometryName, FrontendName
 from mjxleg.model import params as P
 from mjxleg.model import published
 from mjxleg.model.scenario import Scenario
-from mjxleg.rigs import buttock
+from mjxleg.model.vocabulary import Setup
+from mjxleg.studies import buttock_analysis as buttock
 from mjxleg.sweeps import runner
 
 DESCRIPTION = ("full-body pedestrian vs isolated limb with 0-7 kg buttock mass, 4 front-ends, grid and "
@@ -41,7 +43,7 @@ DESCRIPTION = ("full-body pedestrian vs isolated limb with 0-7 kg buttock mass, 
 SHAPES = tuple(C.FRONTENDS)
 SHAPE_FIELDS = ("bumper_height", "ble_height", "lbs_height", "ble_setback", "lbs_setback")
 METRICS = list(published.SEED004_METRICS)
-ANTHROPOMETRY = "cn50m"            # seed 004: Chinese 50th-percentile male
+ANTHROPOMETRY = AnthropometryName.CN50M            # seed 004: Chinese 50th-percentile male
 MASSES = np.arange(0.0, 8.0, 1.0)  # kg, seed 004 Tables A1/A2
 MASS_BOUNDS = (0.0, 15.0)          # kg: the calibration may look beyond the published 0-7 kg grid
 STARTS = np.array([[1.0], [6.0]])  # kg: two starting points of the batched multi-start
@@ -62,10 +64,10 @@ OPTIMAL_COLUMNS = ["shape", "bleh_mm", "grid_optimal_kg", "mass_all_within_20pct
 def scenarios(quick: bool = False) -> dict:
     """The three compiled structures: the isolated limb, the full body, and the full body's long run."""
     dur = 0.010 if quick else float(C.DEFAULT_DURATION)
-    iso = Scenario(anthropometry=ANTHROPOMETRY, setup="isolated", frontend="shape1", duration=dur)
-    full = Scenario(anthropometry=ANTHROPOMETRY, setup="full_body", frontend="shape1", duration=dur,
+    iso = Scenario(anthropometry=ANTHROPOMETRY, setup=Setup.ISOLATED, frontend=FrontendName.SHAPE1, duration=dur)
+    full = Scenario(anthropometry=ANTHROPOMETRY, setup=Setup.FULL_BODY, frontend=FrontendName.SHAPE1, duration=dur,
                     record=HISTORY_CHANNELS + ("xpos",), record_every=10)
-    kin = Scenario(anthropometry=ANTHROPOMETRY, setup="full_body", frontend="shape1",
+    kin = Scenario(anthropometry=ANTHROPOMETRY, setup=Setup.FULL_BODY, frontend=FrontendName.SHAPE1,
                    duration=0.020 if quick else KINEMATICS_DURATION, record=("xpos", "vehicle_x"),
                    record_every=50 if not quick else 10)
     return {"isolated": iso, "full": full, "kinematics": kin}

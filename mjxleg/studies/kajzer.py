@@ -29,6 +29,7 @@ import pandas as pd
 from mjxleg import constants as C
 from mjxleg.injury import metrics as M
 from mjxleg.model import published
+from mjxleg.model.vocabulary import Side
 from mjxleg.rigs import kajzer
 from mjxleg.sweeps import results, runner
 
@@ -54,6 +55,67 @@ COLUMNS = ["impact_side", "rupture_strain_source", "setup", "speed_kmh", "fricti
            "shear_at_10ms_mm", "peak_shear_mm", "peak_bending_deg", "min_bending_deg", "first_rupture",
            "first_rupture_ms", "in_table2_window", "support_force_N",
            "acl_rupture_ms", "pcl_rupture_ms", "lcl_rupture_ms", "mcl_rupture_ms", "pmcl_rupture_ms", "status"]
+
+
+
+# ----------------------------------------------------------------------------------------------
+# Calibration through mjxleg.calibrate (seed 002's two calibrated quantities)
+# ----------------------------------------------------------------------------------------------
+SUPPORT_BOUNDS = (1.0e3, 1.0e6)          # N/m: searched range of the support screw stiffness
+RUPTURE_STRAIN_BOUNDS = (0.08, 0.30)     # searched range of the common rupture strain (literature 10-30 %)
+
+
+def calibrate_supports(*, impact_side: str = Side.LATERAL, speed_kmh: float = 40.0, steps: int = 8,
+                       starts=(float(C.KAJZER_SUPPORT_STIFFNESS), 0.1 * float(C.KAJZER_SUPPORT_STIFFNESS)),
+                       duration: float = 0.035, verbose: bool = False, **overrides):
+    """Fit ``support_stiffness`` so the trochanter support peaks at ``KAJZER_SUPPORT_FORCE_TARGET``
+    in the shearing test (seed 002: ~1000 N at 40 km/h, after Kajzer et al. 1997).
+
+    The hard peak is fitted (``smooth=False``): the support force is a smooth history, and the
+    reference is a measured peak.  Damped Gauss-Newton from two starts (a decade apart) in one
+    compiled step.  Returns the :class:`mjxleg.calibration.CalibrationResult`.
+    """
+    from mjxleg.calibration import GAUSS_NEWTON_DAMPING, GAUSS_NEWTON_OPTIMIZER, calibrate
+
+    sc = kajzer.scenario(impact_side, duration=duration)
+    p0 = kajzer.rig_params("shearing", speed_kmh, **overrides)
+    ref = {"support_force": float(C.KAJZER_SUPPORT_FORCE_TARGET)}
+    return calibrate(sc, p0, free=["support_stiffness"], reference=ref,
+                     steps=steps, starts=np.asarray(starts, float).reshape(-1, 1),
+                     bounds={"support_stiffness": SUPPORT_BOUNDS}, smooth=False, loss="mse_rel",
+                     optimizer=GAUSS_NEWTON_OPTIMIZER, gauss_newton=GAUSS_NEWTON_DAMPING, verbose=verbose,
+                     print_every=1 if verbose else None)
+
+
+def mcl_rupture_time_loss(target_s: float):
+    """Loss for ``calibrate``: relative error of the smooth MCL rupture time (the earlier of its two
+    bundles, ``metrics.update_soft_rupture_time``) against ``target_s``."""
+    import jax.numpy as jnp
+
+    def loss(metrics, reference):
+        t = jnp.minimum(metrics["soft_amcl_rupture_time"], metrics["soft_pmcl_rupture_time"])
+        return jnp.abs(t - target_s) / target_s
+
+    return loss
+
+
+def calibrate_rupture_strain(*, impact_side: str, target_s: float, rig: str = "bending", speed_kmh: float = 40.0,
+                             steps: int = 30, starts=((0.12,), (0.22,)), duration: float = 0.025,
+                             verbose: bool = False, **overrides):
+    """Fit the common ``lig_rupture_strain`` so the MCL of ``rig`` at ``speed_kmh`` ruptures at ``target_s``.
+
+    The hard rupture time is a step function of the rupture strain, so the loss reads the smooth
+    rupture time (time integral of the intact fraction), with the rupture mask annealed from wide
+    to sharp by ``calibrate``.  Returns the :class:`mjxleg.calibration.CalibrationResult`.
+    """
+    from mjxleg.calibration import calibrate
+
+    sc = kajzer.scenario(impact_side, duration=duration)
+    p0 = kajzer.rig_params(rig, speed_kmh, **overrides)
+    return calibrate(sc, p0, free=["lig_rupture_strain"], reference={"amcl_rupture_time": target_s},
+                     loss=mcl_rupture_time_loss(target_s), steps=steps, starts=np.asarray(starts, float),
+                     bounds={"lig_rupture_strain": RUPTURE_STRAIN_BOUNDS}, verbose=verbose,
+                     print_every=2 if verbose else None)
 
 
 def cases() -> pd.DataFrame:
@@ -198,7 +260,7 @@ def run(out_dir: Path, *, quick: bool = False, chunk_size: int = 10) -> pd.DataF
     else:
         key = {"what": "support_stiffness", "target_N": float(C.KAJZER_SUPPORT_FORCE_TARGET)}
         res = _load_or(out_dir / "calibration_supports.json", key, lambda: _cal_row(
-            "support_stiffness", kajzer.calibrate_supports(verbose=True), float(C.KAJZER_SUPPORT_FORCE_TARGET),
+            "support_stiffness", calibrate_supports(verbose=True), float(C.KAJZER_SUPPORT_FORCE_TARGET),
             "N/m", "trochanter support peak -> 1000 N, shearing 40 km/h, lateral side (seed 002)"))
         cal_rows.append(res)
         ks = res["fitted"]
@@ -225,7 +287,7 @@ def run(out_dir: Path, *, quick: bool = False, chunk_size: int = 10) -> pd.DataF
             t_a = float(t2[(t2["rig"] == "bending") & (t2["speed_kmh"] == 40)]["t_a_ms"].iloc[0]) / 1e3
             key = {"what": "lig_rupture_strain", "side": side, "t_a_s": t_a, "support_stiffness": ks}
             res = _load_or(out_dir / "calibration_rupture.json", key, lambda: _cal_row(
-                "lig_rupture_strain", kajzer.calibrate_rupture_strain(impact_side=side, target_s=t_a,
+                "lig_rupture_strain", calibrate_rupture_strain(impact_side=side, target_s=t_a,
                                                                       support_stiffness=ks, verbose=True),
                 t_a, "1", f"smooth MCL rupture time -> T_A = {t_a * 1e3:.0f} ms, bending 40 km/h, {side} side "
                           "(seed 002 Table 2)"))

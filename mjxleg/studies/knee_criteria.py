@@ -2,7 +2,7 @@
 
 Steps:
 
-1. Geometry (``mjxleg.rigs.knee_geometry``): the US 50th-male knee with seed 002's ligaments
+1. Geometry (``mjxleg.physics.knee_geometry``): the US 50th-male knee with seed 002's ligaments
    (``wittek2000``).  For each ligament (ACL, PCL, LCL, MCL = the anterior MCL bundle, PMCL), each
    axial compression (0 and 3 mm) and each bending angle of the grid (-20 to +20 deg, valgus
    positive; rotation about the plateau under the lateral condyle for valgus, the medial one for
@@ -35,14 +35,16 @@ import numpy as np
 import pandas as pd
 
 from mjxleg import constants as C
+from mjxleg.constants import AnthropometryName
+from mjxleg.model.vocabulary import LigamentSet
+from mjxleg.physics import knee_geometry as G
 from mjxleg.rigs import kajzer
-from mjxleg.rigs import knee_geometry as G
 from mjxleg.sweeps import results, runner
 
 DESCRIPTION = ("knee-ligament geometry: the shear at which ACL, PCL, LCL and MCL rupture vs knee bending "
                "(0/3 mm compression), with the Kajzer rig rupture points")
-ANTHROPOMETRY = "us50m"
-LIGAMENT_SET = "wittek2000"
+ANTHROPOMETRY = AnthropometryName.US50M
+LIGAMENT_SET = LigamentSet.WITTEK2000
 CURVE_COLUMNS = ["ligament", "axial_compression_mm", "bending_deg", "critical_shear_mm"]
 BENDING_DEG = np.arange(-20.0, 20.0 + 0.5, 1.0)   # definition: bending grid, 1 deg steps over +/-20 deg
 COMPRESSIONS_M = (0.0, 0.003)                      # study brief: axial knee compression 0 and 3 mm

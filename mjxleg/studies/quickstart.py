@@ -14,9 +14,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from mjxleg.constants import AnthropometryName, FrontendName
 from mjxleg.model import params as P
 from mjxleg.model import paramsets, published
 from mjxleg.model.scenario import Scenario
+from mjxleg.model.vocabulary import Setup
 from mjxleg.sweeps import runner
 from mjxleg.viz.worker import FigureWorker
 
@@ -28,7 +30,7 @@ SCENARIO_SET = paramsets.DEFAULT
 
 
 def scenario(quick: bool = False) -> Scenario:
-    return Scenario(anthropometry="cn50m", setup="isolated", frontend="shape1",
+    return Scenario(anthropometry=AnthropometryName.CN50M, setup=Setup.ISOLATED, frontend=FrontendName.SHAPE1,
                     duration=0.010 if quick else 0.050, param_set=SCENARIO_SET)
 
 

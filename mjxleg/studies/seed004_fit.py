@@ -48,16 +48,18 @@ import pandas as pd
 from mjxleg import constants as C
 from mjxleg import rollout
 from mjxleg.calibration.lsq import calibrate_batched
+from mjxleg.constants import AnthropometryName, FrontendName
 from mjxleg.model import data, paramsets, published
 from mjxleg.model import params as P
 from mjxleg.model.scenario import Scenario
-from mjxleg.rigs import buttock
+from mjxleg.model.vocabulary import Setup
+from mjxleg.studies import buttock_analysis as buttock
 from mjxleg.sweeps import results, store
 
 DESCRIPTION = ("fit front-end force scales and bone EI to seed 004's full-body peaks (Tables A1/A2, Full); "
                "predict the isolated limb and the optimal buttock masses")
 SET_NAME = paramsets.DEFAULT
-ANTHROPOMETRY = "cn50m"
+ANTHROPOMETRY = AnthropometryName.CN50M
 FIT_SHAPES = ("shape1", "shape2")
 ALL_SHAPES = ("shape0", "shape1", "shape2", "shape3")
 SHAPE_FIELDS = ("bumper_height", "ble_height", "lbs_height", "ble_setback", "lbs_setback")
@@ -97,9 +99,9 @@ FD_STEP = 0.02
 MASSES = np.arange(0.0, 8.0, 1.0)
 
 
-def scenario(quick: bool = False, setup: str = "full_body") -> Scenario:
+def scenario(quick: bool = False, setup: str = Setup.FULL_BODY) -> Scenario:
     """The fit's structure: always on the ``assumed`` set, so a fit never starts from an earlier fit."""
-    return Scenario(anthropometry=ANTHROPOMETRY, setup=setup, frontend="shape1",
+    return Scenario(anthropometry=ANTHROPOMETRY, setup=setup, frontend=FrontendName.SHAPE1,
                     duration=0.010 if quick else float(C.DEFAULT_DURATION), param_set=paramsets.ASSUMED)
 
 
@@ -120,7 +122,7 @@ def reference_rows(table: pd.DataFrame) -> list:
 
 
 def fit(table: pd.DataFrame | None = None, *, quick: bool = False, verbose: bool = True, starts=None,
-        setup: str = "full_body"):
+        setup: str = Setup.FULL_BODY):
     """Run the calibration; returns the ``BatchedFitResult``.
 
     ``starts``: the (nstart, 5) starting values (default ``STARTS``, or its first row when ``quick``); each
@@ -355,7 +357,7 @@ def _print(r, fitdf: pd.DataFrame, pred: pd.DataFrame, fb: pd.DataFrame, wall: f
 
 def render_plan(quick: bool = False):
     """``mjxleg render seed004_fit --variant N``: the full body on Shapes 1 and 2 with the calibrated set."""
-    sc = Scenario(anthropometry=ANTHROPOMETRY, setup="full_body", frontend="shape1",
+    sc = Scenario(anthropometry=ANTHROPOMETRY, setup=Setup.FULL_BODY, frontend=FrontendName.SHAPE1,
                   duration=0.010 if quick else float(C.DEFAULT_DURATION))
     return sc, pd.DataFrame([shape_fields(s) for s in FIT_SHAPES]), P.default_params("shape1")
 

@@ -18,6 +18,10 @@ Schema (every table is optional except the plan: exactly one of ``[grid]`` or ``
     ankle_locked = false
     timestep = 1e-4                        # s, [1e-6, 1e-3]
     duration = 0.05                        # s, (0, 1]
+    impact_side = "lateral"                # lateral | medial (setup kajzer only)
+    fracture = "none"                      # none | force_duration | moment
+    engine = "tree"                        # tree | mjx
+    param_set = "seed004_fullbody"         # assumed | seed004_fullbody (mjxleg.model.paramsets)
 
     [grid]                                 # full factorial over the axes (SI, Params names)
     butt_mass = [0.0, 2.0, 4.0]            # a list of values ...
@@ -48,7 +52,6 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import hashlib
-import math
 import re
 import tomllib
 import warnings
@@ -58,29 +61,30 @@ from typing import Any, Mapping
 import numpy as np
 import pandas as pd
 
-from mjxleg import constants as C
 from mjxleg.errors import ParamError
-from mjxleg.model import build as model_lib
 from mjxleg.model import params as P
 from mjxleg.model import scenario as S
-from mjxleg.physics import fracture as fracture_lib
 
 DEFAULT_CHUNK = 64
 TOP_KEYS = ("name", "description", "scenario", "grid", "sampling", "base", "run")
-LIGAMENT_SETS = ("wittek2000", "lenhart2015")
-# [scenario] key -> ("choice", allowed) | ("bool",) | ("number", lo, hi, unit, lo_inclusive)
-SCENARIO_SCHEMA: Mapping[str, tuple] = {
-    "anthropometry": ("choice", tuple(sorted(C.ANTHROPOMETRIES))),
-    "setup": ("choice", tuple(S.SETUPS)),
-    "frontend": ("choice", tuple(sorted(C.FRONTENDS))),
-    "ligament_set": ("choice", LIGAMENT_SETS),
-    "ankle_locked": ("bool",),
-    "impact_side": ("choice", tuple(model_lib.IMPACT_SIDES)),  # "medial" only with setup = "kajzer"
-    "fracture": ("choice", tuple(fracture_lib.CRITERIA)),
-    "engine": ("choice", tuple(S.ENGINES)),
-    "timestep": ("number", 1e-6, 1e-3, "s", True),
-    "duration": ("number", 0.0, 1.0, "s", False),
-}
+
+
+def _scenario_schema() -> Mapping[str, tuple]:
+    """[scenario] key -> ("choice", allowed) | ("bool",) | ("number", Range), for every Scenario field but the
+    [run] ones, in field order, from the Scenario's own declarations (``scenario.CHOICES``, ``RANGES``, ``FLAGS``;
+    the choices of ``param_set`` are the parameter sets)."""
+    out = {}
+    for f in dataclasses.fields(S.Scenario):
+        if f.name in S.RANGES:
+            out[f.name] = ("number", S.RANGES[f.name])
+        elif f.name in S.FLAGS:
+            out[f.name] = ("bool",)
+        elif f.name not in S.RUN_FIELDS:
+            out[f.name] = ("choice", S.allowed(f.name))   # a KeyError here: a Scenario field without a declaration
+    return out
+
+
+SCENARIO_SCHEMA: Mapping[str, tuple] = _scenario_schema()
 SAMPLING_METHODS = ("factorial", "lhs", "sobol")
 SAMPLING_KEYS = ("method", "n", "levels", "seed", "ranges")
 RUN_KEYS = ("chunk_size", "record", "record_every")
@@ -460,13 +464,12 @@ class _Validator:
                     raise self.err(f"{where} = {v!r} has the wrong type ({_type_name(v)}); expected true or false",
                                    ("scenario",), k, v)
             else:
-                _, lo, hi, unit, incl = spec
-                allowed = f"{'[' if incl else '('}{lo:g}, {hi:g}] {unit}"
+                rng = spec[1]
                 if not _is_number(v):
                     raise self.err(f"{where} = {v!r} has the wrong type ({_type_name(v)}); expected a number in "
-                                   f"{allowed}", ("scenario",), k, v)
-                if not (math.isfinite(v) and (v > lo or (incl and v == lo)) and v <= hi):
-                    raise self.err(f"{where} = {v!r} is out of range; allowed range {allowed}", ("scenario",), k, v)
+                                   f"{rng}", ("scenario",), k, v)
+                if v not in rng:
+                    raise self.err(f"{where} = {v!r} is out of range; allowed range {rng}", ("scenario",), k, v)
                 v = float(v)
             out[k] = v
         return out

@@ -13,6 +13,7 @@ import numpy as np
 import pandas as pd
 
 from mjxleg import constants as C
+from mjxleg.model.anatomy import LIGAMENT_COLUMNS  # noqa: F401  (the column prefix of each ligament)
 from mjxleg.model.build import SECTIONS
 
 # Params columns: field -> (column, factor from SI)
@@ -53,9 +54,6 @@ PARAM_COLUMNS = {
     "tibia_fracture_moment": ("tibia_fracture_moment_Nm", 1.0),
 }
 
-# ligament keys in the metrics -> column prefix.  MCL is the superficial (anterior) MCL, as the
-# MCL of seed 004; PMCL is the posterior oblique part.
-LIGAMENT_COLUMNS = {"amcl": "mcl", "acl": "acl", "pcl": "pcl", "lcl": "lcl", "pmcl": "pmcl"}
 
 
 def _metric_columns() -> dict:

@@ -26,7 +26,7 @@ import numpy as np
 import pandas as pd
 
 from mjxleg.errors import ParamError, check_range
-from mjxleg.rigs.buttock import MEAN_COLUMN, RELERR_PREFIX  # the columns buttock.relative_errors writes
+from mjxleg.model.published import MEAN_COLUMN, RELERR_PREFIX  # the columns of a table of relative errors
 
 CORRIDOR_COLUMNS = ("time_s", "lower", "upper")
 TIME_UNITS = {"ms": 1e3, "s": 1.0}
@@ -396,7 +396,7 @@ def relerr_heatmap(df: pd.DataFrame, row: str, col: str, value: str = MEAN_COLUM
     """Heat map of ``value`` on the (``row``, ``col``) grid, with a colour bar and cell labels.
 
     Typical use: ``relerr_heatmap(summary, "shape", "butt_mass_kg")`` on the output of
-    :func:`mjxleg.rigs.buttock.relative_errors`.  Rows and columns are sorted; cells absent from ``df``
+    :func:`mjxleg.studies.buttock_analysis.relative_errors`.  Rows and columns are sorted; cells absent from ``df``
     or with a NaN value are drawn grey and annotated "n/a".
 
     Args:

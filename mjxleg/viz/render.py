@@ -7,9 +7,9 @@ along +y: the vehicle comes from the left and travels in +x, as in the seeds' ki
 figures).  The bones are drawn as their segments, so the bending at the seed-004 measuring
 sections shows as kinks between segments.
 
-Headless Linux needs an OpenGL backend without a display: ``MUJOCO_GL=egl`` (Mesa's EGL, the
-default mjxleg sets when no ``DISPLAY`` is present; Debian packages ``libegl1 libegl-mesa0
-libgl1-mesa-dri``) or ``MUJOCO_GL=osmesa`` (``libosmesa6``).  The variable must be set before
+Headless Linux needs an OpenGL backend without a display: ``MUJOCO_GL=egl`` (Mesa's EGL, which an
+entry point's ``mjxleg.entry.setup_process()`` picks when no ``DISPLAY`` is present; Debian packages
+``libegl1 libegl-mesa0 libgl1-mesa-dri``) or ``MUJOCO_GL=osmesa`` (``libosmesa6``).  The variable must be set before
 MuJoCo's rendering module is first imported.
 """
 
@@ -27,6 +27,7 @@ from mjxleg.errors import ParamError
 from mjxleg.model import params as P
 from mjxleg.model.build import FRONTEND_PARTS
 from mjxleg.model.scenario import Scenario
+from mjxleg.model.vocabulary import Setup
 from mjxleg.sweeps import single
 
 STRIP_TIMES_MS = (0.0, 10.0, 20.0, 30.0, 40.0, 50.0)  # the frame strip
@@ -236,7 +237,7 @@ def frames(traj: Trajectory, times_ms: Sequence[float] = STRIP_TIMES_MS, *, widt
                          f"{list(np.round(times, 3))}")
     lm = traj.scenario.model()
     mj = copy.deepcopy(lm.mj)  # the built model is cached and shared: move the front-end on a copy
-    _dress(mj, lm, traj.params, ground=traj.scenario.setup != "isolated")
+    _dress(mj, lm, traj.params, ground=traj.scenario.setup != Setup.ISOLATED)
     d = mujoco.MjData(mj)
     cam = _camera(mj, d, traj, width / height)
     out, actual = [], []
@@ -260,10 +261,10 @@ def frames(traj: Trajectory, times_ms: Sequence[float] = STRIP_TIMES_MS, *, widt
 def _title(traj: Trajectory) -> str:
     sc, row = traj.scenario, traj.row
     bits = [f"{sc.anthropometry} {sc.setup}"]
-    if sc.setup != "kajzer":
+    if sc.setup != Setup.KAJZER:
         bits.append(sc.frontend)
     bits.append(f"{3.6 * float(np.asarray(traj.params.speed)):.0f} km/h")
-    if traj.scenario.model().buttock_body >= 0 and sc.setup != "kajzer":
+    if traj.scenario.model().buttock_body >= 0 and sc.setup != Setup.KAJZER:
         bits.append(f"buttock {float(np.asarray(traj.params.butt_mass)):g} kg")
     bits.append(f"bumper {1e3 * float(np.asarray(traj.params.bumper_height)):.0f} mm")
     status = str(row.get("status", "")) if row is not None else ""
