@@ -24,7 +24,6 @@ in and g out.
 
 from __future__ import annotations
 
-import csv
 import datetime
 import os
 import sys
@@ -33,6 +32,7 @@ from importlib import metadata
 import numpy as np
 from crashmetrics import signals
 from crashmetrics.pedestrian import LEGFORM_LIMITS, apli_point_score, sliding_scale
+from reference_table import write_table  # beside this script (sys.path[0] when run)
 
 PACKAGE = "crashmetrics"
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -125,16 +125,6 @@ def rows_to_g() -> list[dict]:
     return out
 
 
-def _cell(v) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, (bool, np.bool_)):
-        return str(bool(v))
-    if isinstance(v, (int, float, np.integer, np.floating)):
-        return repr(float(v))
-    return str(v)
-
-
 def main() -> None:
     version = metadata.version(PACKAGE)
     rows = rows_limits() + rows_sliding_scale() + rows_apli_point() + rows_cfc() + rows_to_g()
@@ -149,14 +139,7 @@ def main() -> None:
         "see the script's docstring)",
         f"# Date: {datetime.date.today().isoformat()}; Python {sys.version.split()[0]}, numpy {np.__version__}",
     ]
-    with open(OUT, "w", newline="") as f:
-        for line in header:
-            f.write(line + "\n")
-        w = csv.writer(f, lineterminator="\n")
-        w.writerow(COLUMNS)
-        for r in rows:
-            w.writerow([_cell(r.get(c)) for c in COLUMNS])
-    print(f"wrote {len(rows)} rows to {OUT}")
+    write_table(OUT, header, COLUMNS, rows)
 
 
 if __name__ == "__main__":

@@ -34,7 +34,6 @@ elongation mm, upper legform sum of forces kN: the sheet's limits 5.00 and 6.00 
 
 from __future__ import annotations
 
-import csv
 import datetime
 import logging
 import os
@@ -45,6 +44,7 @@ import pandas as pd
 from euroncap_rating_2026.crash_protection import vru_processing as V
 from euroncap_rating_2026.crash_protection.criteria import Criteria
 from euroncap_rating_2026.crash_protection.data_loader import get_loadcases_from_df
+from reference_table import write_table  # beside this script (sys.path[0] when run)
 
 PACKAGE = "euroncap-rating-2026"
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -188,12 +188,6 @@ def region_rows() -> list[dict]:
     return rows
 
 
-def _cell(v) -> str:
-    if v is None:
-        return ""
-    return repr(float(v)) if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v)
-
-
 def main() -> None:
     logging.disable(logging.CRITICAL)   # the package logs warnings about the (here empty) headform part
     version = metadata.version(PACKAGE)
@@ -216,14 +210,7 @@ def main() -> None:
         f"# Date: {datetime.date.today().isoformat()}; Python {sys.version.split()[0]}, "
         f"pandas {pd.__version__}",
     ]
-    with open(OUT, "w", newline="") as f:
-        for line in header:
-            f.write(line + "\n")
-        w = csv.writer(f, lineterminator="\n")
-        w.writerow(COLUMNS)
-        for r in rows:
-            w.writerow([_cell(r.get(c)) for c in COLUMNS])
-    print(f"wrote {len(rows)} rows to {OUT}")
+    write_table(OUT, header, COLUMNS, rows)
 
 
 if __name__ == "__main__":
