@@ -35,20 +35,29 @@ def _module_name(path: pathlib.Path) -> str:
     return ".".join(parts)
 
 
+def _package(path: pathlib.Path) -> str:
+    """The package a module's relative imports start from."""
+    mod = _module_name(path)
+    return mod if path.name == "__init__.py" else mod.rpartition(".")[0]
+
+
+def _from_base(pkg: str, node: ast.ImportFrom) -> str:
+    """The absolute module of ``from ... import`` in package ``pkg`` (relative levels resolved)."""
+    if not node.level:
+        return node.module or ""
+    base = ".".join(pkg.split(".")[: len(pkg.split(".")) - node.level + 1])
+    return f"{base}.{node.module}" if node.module else base
+
+
 def _imports(path: pathlib.Path) -> set[str]:
     """Absolute mjxleg modules imported by ``path`` (``from a import b`` counts a.b when it is a module)."""
-    mod = _module_name(path)
-    pkg = mod if path.name == "__init__.py" else mod.rpartition(".")[0]
+    pkg = _package(path)
     out = set()
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.Import):
             out.update(a.name for a in node.names if a.name.split(".")[0] == "mjxleg")
         elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = ".".join(pkg.split(".")[: len(pkg.split(".")) - node.level + 1])
-                base = f"{base}.{node.module}" if node.module else base
-            else:
-                base = node.module or ""
+            base = _from_base(pkg, node)
             if base.split(".")[0] != "mjxleg":
                 continue
             for a in node.names:
@@ -127,8 +136,7 @@ def test_cycle_finder_sees_a_cycle(graph, expect):
 
 def _module_aliases(path: pathlib.Path, tree: ast.Module) -> dict[str, str]:
     """Local names bound to mjxleg modules by ``import``/``from ... import`` in ``path``."""
-    mod = _module_name(path)
-    pkg = mod if path.name == "__init__.py" else mod.rpartition(".")[0]
+    pkg = _package(path)
     out = {}
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
@@ -136,11 +144,7 @@ def _module_aliases(path: pathlib.Path, tree: ast.Module) -> dict[str, str]:
                 if a.name.split(".")[0] == "mjxleg":
                     out[a.asname or a.name.split(".")[0]] = a.name if a.asname else "mjxleg"
         elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = ".".join(pkg.split(".")[: len(pkg.split(".")) - node.level + 1])
-                base = f"{base}.{node.module}" if node.module else base
-            else:
-                base = node.module or ""
+            base = _from_base(pkg, node)
             for a in node.names:
                 if base.split(".")[0] == "mjxleg" and _exists(f"{base}.{a.name}"):
                     out[a.asname or a.name] = f"{base}.{a.name}"
@@ -151,17 +155,12 @@ def private_uses(path: pathlib.Path, source: str | None = None) -> list[str]:
     """Uses in ``path`` of another mjxleg module's ``_name``: ``from m import _x`` or ``m._x`` (dunders allowed)."""
     source = path.read_text() if source is None else source
     tree = ast.parse(source)
-    mod = _module_name(path)
-    pkg = mod if path.name == "__init__.py" else mod.rpartition(".")[0]
+    mod, pkg = _module_name(path), _package(path)
     aliases = _module_aliases(path, tree)
     bad = []
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = ".".join(pkg.split(".")[: len(pkg.split(".")) - node.level + 1])
-                base = f"{base}.{node.module}" if node.module else base
-            else:
-                base = node.module or ""
+            base = _from_base(pkg, node)
             if base.split(".")[0] != "mjxleg" or base == mod:
                 continue
             bad += [f"{mod}:{node.lineno} from {base} import {a.name}" for a in node.names
