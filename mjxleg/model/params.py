@@ -197,6 +197,18 @@ def from_spec(frontend: str, spec, name: str = "params", param_set: str = params
 HIP_BOUNDED = ("bumper_height", "lbs_height")
 
 
+def field_range(name: str, hip_height: float | None) -> tuple[float, float, str, bool]:
+    """``RANGES[name]`` (lo, hi, unit, lo_inclusive), its upper end lowered to the hip for ``HIP_BOUNDED``.
+
+    >>> field_range("bumper_height", 0.9)
+    (0.05, 0.9, 'm', True)
+    """
+    lo, hi, unit, incl = RANGES[name]
+    if name in HIP_BOUNDED and hip_height is not None:
+        hi = min(hi, hip_height)
+    return lo, hi, unit, incl
+
+
 def check_field(name: str, value, hip_height: float | None) -> None:
     """Check one ``Params`` field (scalar or batched) against ``RANGES`` and, for ``HIP_BOUNDED``, the hip.
 
@@ -206,10 +218,8 @@ def check_field(name: str, value, hip_height: float | None) -> None:
     ...
     mjxleg.errors.ParamError: bumper_height = 1.2 m is out of range (the front-end ...); allowed range [0.05, 0.9] m
     """
-    lo, hi, unit, incl = RANGES[name]
-    above_hip = name in HIP_BOUNDED and hip_height is not None and hip_height < hi
-    if above_hip:
-        hi = hip_height
+    lo, hi, unit, incl = field_range(name, hip_height)
+    above_hip = hi < RANGES[name][1]
     # the ends as a leaf of this dtype stores them: a closed end given as a float32 leaf (0.01 -> 0.00999999978)
     # is the end, not below it
     dt = getattr(value, "dtype", None)

@@ -61,7 +61,7 @@ from typing import Any, Mapping
 import numpy as np
 import pandas as pd
 
-from mjxleg.errors import ParamError
+from mjxleg.errors import ParamError, allowed_range
 from mjxleg.model import params as P
 from mjxleg.model import scenario as S
 
@@ -333,10 +333,8 @@ def _type_name(v) -> str:
 
 
 def _allowed_param(name: str, hip: float | None) -> str:
-    lo, hi, unit, incl = P.RANGES[name]
-    if name in P.HIP_BOUNDED and hip is not None:
-        hi = min(hi, hip)
-    return f"{'[' if incl else '('}{lo:g}, {hi:g}] {unit}"
+    lo, hi, unit, incl = P.field_range(name, hip)
+    return allowed_range(lo, hi, unit, low_open=not incl)
 
 
 def _suggest(key: str, known) -> str:
