@@ -126,8 +126,8 @@ class Scenario:
         ``"none"`` (the default: intact bones, as seeds 002 and 004), ``"force_duration"`` (the
         seed's time-to-fracture criterion) or ``"moment"`` (a section moment threshold).
       engine: (``vocabulary.Engine``) ``"tree"`` (the default: ``mjxleg.physics.dynamics``, MuJoCo's smooth
-        dynamics unrolled over the static kinematic tree; 10.9 -> 195 sims/s against MJX's step on CPU when it came in,
-        docs/performance.md) or ``"mjx"`` (MJX's own ``fwd_position`` ...
+        dynamics unrolled over the static kinematic tree, faster than MJX's step on CPU: docs/performance.md)
+        or ``"mjx"`` (MJX's own ``fwd_position`` ...
         ``euler``).  Both give the same physics to float rounding (tests/test_dynamics.py).
       param_set: the named parameter set whose values the default ``Params`` of this scenario take
         (``mjxleg.model.paramsets``): ``"seed004_fullbody"`` (default, fitted to seed 004's full-body

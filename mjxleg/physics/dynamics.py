@@ -631,20 +631,14 @@ def solve(M, b):
     """``M^-1 b`` for the symmetric positive definite mass matrix (dense Cholesky, LAPACK on CPU).
 
     MuJoCo factorises ``M = L'DL`` over the dof tree (``mj_factorI``); the solution is the same to
-    rounding (tests/test_engine_stages.py, against ``mj_solveM``).  Measured 2026-12-17 in the batched
-    rollout (docs/performance.md): as fast as the tree ``L'DL`` unrolled into per-variant scalars (266-295
-    against 250-297 sims/s, bench layout), and its program is a third of the size (24,500 against 71,900
-    HLO instructions: XLA:CPU copied each unknown's chain of the unrolled back-substitution into every
-    fusion that read it), so the compiled rollout loads in 0.7-1.0 s instead of 2.7-3.5 s.  A dense
-    ``L'DL`` with array row updates was 15 us per variant-step (XLA:CPU copied the batched (nv, nv)
-    array for each update).
+    rounding (tests/test_engine_stages.py, against ``mj_solveM``).  In the batched rollout it runs as fast as
+    the tree ``L'DL`` unrolled into per-variant scalars with a third of the program, and faster than a dense
+    ``L'DL`` with array row updates (docs/performance.md#measurements-behind-the-code).
 
     It is a ``lax.custom_linear_solve`` on the factor: a derivative is one more solve with the same
     factor, ``dx = M^-1 (db - dM x)`` (and its transpose, ``M`` being symmetric), never the derivative of
-    the factorisation.  The value is the same ``cho_solve``.  Measured 2026-12-17 (batch 64, the bench's
-    calibration loss, median of 3 calls): forward mode through the batched rollout 72.5 against 43.7
-    gradients/s with the factorisation differentiated, through the unbatched one (``mjxleg.calibrate``'s
-    path) 56.8 against 31.1/s; the gradients agree to 1e-6 relative."""
+    the factorisation.  The value is the same ``cho_solve``; gradients agree with the differentiated
+    factorisation's and come faster (docs/performance.md)."""
     factor = jax.scipy.linalg.cho_factor(M, lower=True)
     return jax.lax.custom_linear_solve(lambda x: M @ x, b, lambda _matvec, r: jax.scipy.linalg.cho_solve(factor, r),
                                        symmetric=True)

@@ -43,11 +43,8 @@ CACHE_SIZE_ENV = "MJXLEG_CACHE_MAX_MB"
 DEFAULT_MAX_MB = 2048                # JAX's cache; the exports get a quarter of it
 MIN_COMPILE_TIME_S = 1.0             # compiles shorter than this are not written to disk
 STATS = {"traced": 0, "loaded": 0}   # this process: entries traced and exported, entries loaded from disk
-# XLA:CPU options of every compiled mjxleg program (:func:`jit`).  jaxlib 0.10.2 emits its fusions through the
-# MLIR fusion emitters by default; the older emitters compile our unrolled rollouts faster and run them faster.
-# Measured on this 2-core AMD EPYC, one process, the quickstart's isolated-limb rollout at batch 128: 40.0 s to
-# compile and 206 sims/s with the option, against 56.4 s and 173 sims/s without; the metrics agree to float32
-# rounding (2e-4 relative at most, on the smallest metrics).
+# XLA:CPU options of every compiled mjxleg program (:func:`jit`): the older fusion emitters compile our unrolled
+# rollouts faster and run them faster than jaxlib 0.10.2's default MLIR emitters (docs/performance.md).
 CPU_COMPILER_OPTIONS = {"xla_cpu_use_fusion_emitters": False}
 
 
