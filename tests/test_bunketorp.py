@@ -144,11 +144,11 @@ def test_series_curve_matches_series():
     cases.append((((0.0, 0.010), (0.0, 1000.0)), ((0.0, 0.010, 0.020), (0.0, 500.0, 2500.0))))
     for a, b in cases:
         exact = curves.series(a, b)
-        c = np.asarray(B.series_curve(np.asarray(a, np.float32), np.asarray(b, np.float32)), float)
+        c = np.asarray(F.series_curve(np.asarray(a, np.float32), np.asarray(b, np.float32)), float)
         assert c.shape == (2, len(a[0]) + len(b[0]))
         assert np.all(np.diff(c[0]) > 0) and c[0, 0] == 0.0
         assert _force_at(c, pen) == pytest.approx(_force_at(exact, pen), rel=2e-3, abs=0.5)
-    tie = np.asarray(B.series_curve(np.array([[0.0, 0.01], [0.0, 1000.0]]), np.array([[0.0, 0.02], [0.0, 1000.0]])))
+    tie = np.asarray(F.series_curve(np.array([[0.0, 0.01], [0.0, 1000.0]]), np.array([[0.0, 0.02], [0.0, 1000.0]])))
     assert np.all(np.diff(tie[0]) > 0)
     # 100 and 50 N/mm in series: 33.3 N/mm; the point offsets (1-2 um) shift the force by <= 0.1 N at 15 mm
     assert _force_at(tie, [0.015, 0.06]) == pytest.approx([500.0, 2000.0], rel=1e-3)

@@ -45,7 +45,7 @@ from mjxleg.model import params as P
 from mjxleg.model.scenario import Scenario
 from mjxleg.model.vocabulary import Fracture, LigamentSet, Setup
 from mjxleg.physics.curves import pad_curve, series, tissue_curve
-from mjxleg.physics.forces import series_curve  # noqa: F401  (re-exported: series in JAX, for the fits)
+from mjxleg.physics.forces import series_curve
 
 FIT_FILE = "seed000_bunketorp_fit.csv"
 
