@@ -21,7 +21,6 @@ from pathlib import Path
 import numpy as np
 
 from mjxleg import constants as C
-from mjxleg.errors import ParamError
 from mjxleg.model import data
 from mjxleg.model.vocabulary import LigamentSet
 
@@ -95,7 +94,11 @@ def ligament_geometry(anthro: C.Anthropometry, parameter_set: str = LigamentSet.
     direction, and its two sites are moved along it so that the initial length is
     ``(1 + 5 %) x`` the Table 1 length.  The capsule, which Table 1 omits, keeps its anatomical
     length with 5 % pre-elongation.
+
+    Raises:
+      ParamError: ``parameter_set`` is not a ``vocabulary.LigamentSet``.
     """
+    parameter_set = LigamentSet.check("ligament_set", parameter_set)
     rows = load_bundles()
     s = scale_factor(anthro)
     fem, tib, l0_pub, k_pub, names = [], [], [], [], []
@@ -123,12 +126,10 @@ def ligament_geometry(anthro: C.Anthropometry, parameter_set: str = LigamentSet.
         tib = mid - 0.5 * target[:, None] * u
         stiff = np.full(len(names), float(C.LIG_STIFFNESS))
         src = "seed 002 Table 1 lengths + 5 % pre-elongation on Lenhart 2015 attachment lines"
-    elif parameter_set == LigamentSet.LENHART2015:
+    else:   # LigamentSet.LENHART2015
         rest = np.array(l0_pub)
         stiff = np.array(k_pub)
         src = "Lenhart et al. 2015 bundle slack lengths and stiffnesses (group means / sums), scaled"
-    else:
-        raise ParamError(f"ligament_set must be one of {LigamentSet.values()}, got {parameter_set!r}")
     return LigamentGeometry(tuple(names), fem, tib, rest, anat, stiff, src)
 
 
