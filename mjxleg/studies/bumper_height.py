@@ -61,8 +61,8 @@ QUICK_OFFSETS_MM = (-80.0, 80.0)
 MODELS = ("full_body", "isolated_0kg", "isolated_28kg", "isolated_calibrated", "eevc_legform")
 QUICK_MODELS = ("isolated_0kg", "eevc_legform")
 VARIANTS = ("baseline", "rigid_bones", "locked_ankle")
-ISOLATED_MASS = {"isolated_0kg": 0.0, "isolated_28kg": float(C.BUMPER_STUDY_HALF_UPPER_BODY_MASS),
-                 "isolated_calibrated": None}   # None: calibrated_buttock_mass(), read when the study runs
+ISOLATED_MASS = {"isolated_0kg": 0.0, "isolated_28kg": float(C.BUMPER_STUDY_HALF_UPPER_BODY_MASS)}
+CALIBRATED_MODEL = "isolated_calibrated"   # its mass: calibrated_buttock_mass(), read once per run
 CALIBRATED_MASS_FILE = "buttock_mass_gradient_optimum.csv"
 
 
@@ -116,6 +116,9 @@ def _human_cases(models, quick: bool) -> list[tuple[Scenario, list[dict]]]:
     kh = C.ANTHROPOMETRIES[ANTHROPOMETRY].knee_height
     rigid = float(C.BUMPER_STUDY_RIGID_BONE_SCALE)
     bone = float(P.default_params(FRONTEND).bone_stiffness_scale)   # the parameter set's (calibrated) EI scale
+    masses = dict(ISOLATED_MASS)
+    if CALIBRATED_MODEL in models:
+        masses[CALIBRATED_MODEL] = calibrated_buttock_mass()
     out = []
     for setup in (Setup.ISOLATED, Setup.FULL_BODY):
         names = [m for m in models if (m == "full_body") == (setup == Setup.FULL_BODY)]
@@ -132,9 +135,8 @@ def _human_cases(models, quick: bool) -> list[tuple[Scenario, list[dict]]]:
                 for v in variants:
                     for off in _offsets(quick):
                         ov = {"bone_stiffness_scale": rigid * bone if v == "rigid_bones" else bone}
-                        if m in ISOLATED_MASS:
-                            ov["butt_mass"] = (calibrated_buttock_mass() if ISOLATED_MASS[m] is None
-                                               else ISOLATED_MASS[m])
+                        if m in masses:
+                            ov["butt_mass"] = masses[m]
                         rows.append(dict(model=m, variant=v, bumper_offset_mm=off, knee_height_mm=1e3 * kh,
                                          params=simplified_bumper(kh + 1e-3 * off, **ov)))
             sc = Scenario(anthropometry=ANTHROPOMETRY, setup=setup, frontend=FRONTEND, duration=dur,
