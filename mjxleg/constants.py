@@ -218,6 +218,15 @@ FEMUR_EI = _c(600.0, "N m^2",
 # Bone failure (docs/references.md "Bone failure"): lateral-bending failure moments of PMHS long bones.
 TIBIA_FAILURE_MOMENT = _c(291.0, "N m", "Kerrigan et al. SAE 2003-01-0895: tibia lateral bending 291 +/- 69 N m")
 FEMUR_FAILURE_MOMENT = _c(382.0, "N m", "Kerrigan et al. SAE 2003-01-0895: femur lateral bending 382 +/- 103 N m")
+FEMUR_CORTICAL_E_VIVA = _c(16.4e9, "Pa", "VIVA+ model documentation: femur cortical bone E = 16.4 GPa (*secondary*)")
+FEMUR_CORTICAL_E_REILLY = _c(17.0e9, "Pa", "Reilly & Burstein 1975 (J Biomech 8:393): cortical bone E ~ 17 GPa")
+FEMUR_CORTICAL_AREA = (_c(193e-6, "m^2", "VIVA+ model documentation: femoral cortical area 193 mm^2 (least, along the "
+                          "shaft, its 50th-percentile female; *secondary*)"),
+                       _c(372e-6, "m^2", "VIVA+ model documentation: femoral cortical area 372 mm^2 (most; "
+                          "*secondary*)"))
+FEMUR_SHAFT_OUTER_RADIUS = _c(
+    0.014, "m", "ASSUMPTION: outer radius of the femoral mid-shaft ~14 mm (diameter ~28 mm, the width of the foam pad "
+    "SAFER lays over it in the Ivarsson 2009 tests, constants.IVARSSON_FOAM_WIDTH)")
 BONE_DAMPING_RATIO = _c(0.05, "1", "ASSUMPTION: 5 % of critical damping of each bending hinge")
 
 # Seed 000's fracturable joint (Sec. "Modelling fracturable joint", Figs. 2-3).  The force-duration
@@ -537,6 +546,41 @@ KAJZER_PLATE_MASS = _c(2.0, "kg", "ASSUMPTION: plywood plate under the foot in t
 KAJZER_STANDARD_LEG_MASS = _c(
     14.4978, "kg", "seed 002 Eq. (3), Mertz 1984: M_s, the 50th-male leg (thigh + shank + foot of US50M, de Leva "
     "1996: 10.3368 + 3.1609 + 1.0001 kg)")
+
+# --------------------------------------------------------------------------
+# PMHS component tests (mjxleg.rigs.components, study components)
+# --------------------------------------------------------------------------
+_SAFER_IVARSSON = ("github.com/saferhbm/validation (branch build_jupyter_book, commit c6b2675d, "
+                   "validation/Ivarsson-2009-femur-shaft/)")
+BOSE_VALGUS_RATE = _c(
+    math.radians(1.5) / 1e-3, "rad/s", "Bose et al. 2008 (J Biomech Eng 130:031008) knee 4-point valgus bending at "
+    "about 1.5 deg/ms, as the VIVA+ validation catalogue describes the set-up (docs/references.md, *secondary*)")
+COMPONENT_KNEE_MAX_ANGLE = _c(math.radians(30.0), "rad", "definition: the knee valgus rig bends to 30 deg at most")
+IVARSSON_CUP_DEPTH = _c(
+    0.047, "m", f"depth of each potting cup, 185-232 mm along the shaft in dyna/potting_cups.key of {_SAFER_IVARSSON}")
+IVARSSON_PIVOT_IN_CUP = _c(
+    0.5, "1", "ASSUMPTION: each support pivot (the potting cup's centre of rotation) at mid-depth of its cup, so the "
+    "span is the free length + one cup depth; SAFER's notes place the shaft ends on the line through the cups' centres "
+    "of rotation but the key files fix no pivot (span range: free length to free length + 2 cup depths)")
+IVARSSON_FOAM_THICKNESS = _c(
+    0.00864, "m", f"foam pad thickness, node extent 45.01-53.65 mm in dyna/Foam.key of {_SAFER_IVARSSON}")
+IVARSSON_FOAM_WIDTH = _c(
+    0.0276, "m", f"foam pad width across the shaft, node extent 97.4-125.0 mm in dyna/Foam.key of {_SAFER_IVARSSON}")
+IVARSSON_IMPACTOR_WIDTH = _c(
+    0.0254, "m", f"impactor nose width along the shaft (25.4 mm, nodes 245.2-270.6 mm in dyna/setup_impactor.key of "
+    f"{_SAFER_IVARSSON})")
+IVARSSON_PAD_AREA = _c(
+    IVARSSON_IMPACTOR_WIDTH.value * IVARSSON_FOAM_WIDTH.value, "m^2",
+    "ASSUMPTION: the foam carries the load over the impactor nose width x the pad width (25.4 x 27.6 mm)")
+COMPONENT_ONSET_FRACTION = _c(
+    0.02, "1", "definition: a test's contact onset is the last sample before its force peak below 2 % of the peak; "
+    "the impactor displacement is prescribed from there")
+KERRIGAN_SPAN_FRACTION = _c(
+    0.6, "1", "ASSUMPTION: span of the Kerrigan 2003 / Funk 2004 3-point bending tests 60 % of the bone length, "
+    "centred on the mid-shaft (the abstracts give no span; the failure moment they report does not depend on it)")
+KERRIGAN_IMPACTOR_SPEED = _c(
+    1.5, "m/s", "ASSUMPTION: impactor speed of the Kerrigan 2003 / Funk 2004 dynamic 3-point bending tests (a "
+    "pedestrian-impact loading rate; not in the abstracts)")
 
 # --------------------------------------------------------------------------
 # Regulation injury criteria of pedestrian legforms (mjxleg.injury.criteria)

@@ -24,6 +24,7 @@ import time
 from typing import Mapping, Sequence
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pandas as pd
 import scipy.optimize
@@ -208,3 +209,70 @@ def calibrate_batched(scenario: Scenario, params0: P.Params, *, free: Sequence[s
         history=pd.DataFrame(hist), metrics=mb, reference=ref, metric_names=names, n_evaluations=len(times),
         n_simulations=len(times) * batch_size, batch_size=batch_size, compile_s=compile_s,
         wall_s=time.perf_counter() - t_start)
+
+
+@dataclasses.dataclass
+class FunctionFitResult:
+    """Outcome of :func:`calibrate_function` (SI units).
+
+    Attributes:
+      values: free name -> fitted value; ``bounds``: name -> (low, high); ``start``: name -> start value.
+      params: ``params0`` with the fitted values.
+      residuals: the residual vector at the fit; ``loss``: their mean square.
+      on_bound: free names whose fitted value lies within 2 % (in log) of a bound: a finding about the model.
+      n_evaluations: residual evaluations (each with its jax Jacobian); ``wall_s``: total seconds.
+    """
+
+    values: dict
+    bounds: dict
+    start: dict
+    params: P.Params
+    residuals: np.ndarray
+    loss: float
+    on_bound: tuple
+    n_evaluations: int
+    wall_s: float
+
+
+BOUND_LOG_MARGIN = 0.02   # a fitted value within 2 % (in log) of its bound counts as on the bound (issue standard)
+
+
+def calibrate_function(residuals, params0: P.Params, *, free: Sequence[str], bounds: Mapping[str, tuple],
+                       starts: Mapping[str, float] | None = None,
+                       max_nfev: int = DEFAULT_MAX_NFEV) -> FunctionFitResult:
+    """Fit ``Params`` fields so that ``residuals(params)`` (a jax function, e.g. a component rig against its
+    test) is least squares: the rig counterpart of :func:`calibrate_batched`.
+
+    The free fields are optimised in ``z = log(x)`` between log bounds by ``scipy.optimize.least_squares``
+    (trust-region reflective); the Jacobian is ``jax.jacfwd`` of the residuals (forward mode, one pass per
+    free field), not finite differences.
+
+    Raises:
+      ParamError: a free name that is not a scalar field, bounds outside ``params.RANGES`` or a start outside
+        its bounds.
+    """
+    t0 = time.perf_counter()
+    start = {n: float(getattr(params0, n)) for n in free} if starts is None else dict(starts)
+    free, b, s = _check_free(free, bounds, [[start[n] for n in free]])
+    lo = np.log([b[n][0] for n in free])
+    hi = np.log([b[n][1] for n in free])
+
+    def at(z):
+        return params0.replace(**{n: jnp.exp(z[j]) for j, n in enumerate(free)})
+
+    fun = jax.jit(lambda z: residuals(at(z)))
+    jac = jax.jit(jax.jacfwd(lambda z: residuals(at(z))))
+    count = [0]
+
+    def f(z):
+        count[0] += 1
+        return np.asarray(fun(jnp.asarray(z)), float)
+
+    sol = scipy.optimize.least_squares(f, np.log(s[0]), jac=lambda z: np.asarray(jac(jnp.asarray(z)), float),
+                                       bounds=(lo, hi), method="trf", max_nfev=max_nfev, x_scale=1.0)
+    values = {n: float(np.exp(sol.x[j])) for j, n in enumerate(free)}
+    on_bound = tuple(n for j, n in enumerate(free)
+                     if min(sol.x[j] - lo[j], hi[j] - sol.x[j]) < BOUND_LOG_MARGIN)
+    return FunctionFitResult(values=values, bounds=b, start=start, params=params0.replace(**values),
+                             residuals=np.asarray(sol.fun), loss=float(np.mean(sol.fun ** 2)), on_bound=on_bound,
+                             n_evaluations=count[0], wall_s=time.perf_counter() - t0)

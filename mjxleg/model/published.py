@@ -82,3 +82,34 @@ def seed000_tests() -> pd.DataFrame:
         df[col] = df[col].map(SEED000_AIS_CODES).astype(int)
     df["tibia_fractured"] = df["bone_damage"] == "[3]"
     return df
+
+
+IVARSSON_DIR = "ivarsson2009_femur"
+IVARSSON_CHANNELS = {"force": "Ivarsson_et_al_2009_impactor_force.csv",
+                     "displacement": "Ivarsson_et_al_2009_impactor_displacement.csv",
+                     "axial_force": "Ivarsson_et_al_2009_axial_force.csv"}
+
+
+def ivarsson2009_setup() -> pd.DataFrame:
+    """The 23 male tests of Ivarsson et al. 2009 (femoral shaft, Stapp 53) as the SAFER HBM v11 validation runs
+    them: test, subject, age, sex, mode (``combined`` or ``bending``), direction (AP/PA), free_length_mm
+    (between the potting cups) and rating_start_ms (SAFER's ISO/TS 18571 window start)."""
+    return pd.read_csv(data.path("ivarsson2009_setup.csv"), comment="#", dtype={"test": str})
+
+
+def ivarsson2009_channel(channel: str) -> pd.DataFrame:
+    """One channel of the Ivarsson et al. 2009 time histories (SAFER's digitisation, ``../shared/data``), in SI:
+    column ``time_s`` and one column per test id.  ``channel``: ``force`` (impactor force, N),
+    ``displacement`` (impactor displacement, m; the files give mm) or ``axial_force`` (preload, N)."""
+    if channel not in IVARSSON_CHANNELS:
+        raise ValueError(f"channel must be one of {tuple(IVARSSON_CHANNELS)}, got {channel!r}")
+    df = pd.read_csv(data.path(IVARSSON_DIR, IVARSSON_CHANNELS[channel]), sep=";", skiprows=1)
+    scale = 1e-3 if channel == "displacement" else 1e3     # mm -> m; kN -> N
+    out = df.drop(columns="Time") * scale
+    out.insert(0, "time_s", df["Time"] * 1e-3)
+    return out
+
+
+def ivarsson2009_foam() -> pd.DataFrame:
+    """SAFER's nominal stress-strain curve of the Ivarsson 2009 foam pad: columns strain, stress_MPa."""
+    return pd.read_csv(data.path("ivarsson2009_foam.csv"), comment="#")

@@ -56,7 +56,21 @@ def knee_pose(q):
     return q[:3], R
 
 
-def knee_force(lm: LegModel, p: Params, q):
+def knee_lengths_and_penetrations(lm: LegModel, q):
+    """Ligament lengths between their attachment sites (nlig,) and the 4 condyle penetrations
+    (:func:`condyle_pairs` order), both in m, at the knee DOFs ``q`` (6,)."""
+    knee = jnp.asarray(lm.knee_in_femur)
+    plane_local, normal_local, which = condyle_pairs(lm)
+    centre = jnp.asarray(lm.condyle_local)[which]
+    t, R = knee_pose(q)
+    to_f4 = lambda x: knee + t + x @ R.T  # noqa: E731  tibia_1 local -> femur_4 frame
+    length = F.safe_norm(to_f4(jnp.asarray(lm.lig_tibia_local)) - jnp.asarray(lm.lig_femur_local))
+    nrm = jnp.asarray(normal_local) @ R.T
+    pen = lm.condyle_radius - F.dot_last(centre - to_f4(jnp.asarray(plane_local)), nrm)
+    return length, pen
+
+
+def knee_force(lm: LegModel, p: Params, q, soft_tissue: bool = True):
     """Generalised elastic force of the ligaments, condyle contacts and knee soft tissue on the 6 knee DOFs.
 
     The laws are those of ``physics.loads.limb_forces``, called here, not rewritten:
@@ -69,27 +83,17 @@ def knee_force(lm: LegModel, p: Params, q):
     Args:
       lm: the leg.  p: the parameters (ligament and condyle stiffness, toe strain).
       q: (6,) knee DOFs: translations x, y, z (m), valgus, flexion, axial rotation (rad).
+      soft_tissue: include :func:`knee_soft_tissue` (muscle, tendon and skin, ``constants.KNEE_SOFT_TISSUE_*``);
+        False for an isolated PMHS knee, which has no muscle tone (``rigs.components``).
     """
-    knee = jnp.asarray(lm.knee_in_femur)
     lg = lm.ligaments
     rest = jnp.asarray(lg.rest_length)
     stiffness = jnp.asarray(lg.stiffness) * p.lig_stiffness_scale
-    plane_local, normal_local, which = condyle_pairs(lm)
-    centre = jnp.asarray(lm.condyle_local)[which]
-
-    def geometry(q):
-        t, R = knee_pose(q)
-        to_f4 = lambda x: knee + t + x @ R.T  # noqa: E731  tibia_1 local -> femur_4 frame
-        length = F.safe_norm(to_f4(jnp.asarray(lm.lig_tibia_local)) - jnp.asarray(lm.lig_femur_local))
-        nrm = jnp.asarray(normal_local) @ R.T
-        pen = lm.condyle_radius - F.dot_last(centre - to_f4(jnp.asarray(plane_local)), nrm)
-        return length, pen
-
-    (length, pen), pullback = jax.vjp(geometry, q)
+    (length, pen), pullback = jax.vjp(lambda q: knee_lengths_and_penetrations(lm, q), q)
     tension, _ = F.ligament_force(length, jnp.zeros_like(length), rest, stiffness, 0.0, p.lig_toe_strain, 0.0)
     normal = F.penalty_contact(pen, jnp.zeros_like(pen), p.condyle_stiffness, 0.0)
     (elastic,) = pullback((-tension, -normal))
-    return elastic + knee_soft_tissue(q, jnp.zeros_like(q))
+    return elastic + knee_soft_tissue(q, jnp.zeros_like(q)) if soft_tissue else elastic
 
 
 KNEE_SOFT_TISSUE_K = np.array([float(C.KNEE_SOFT_TISSUE_TRANS)] * 3 + [float(C.KNEE_SOFT_TISSUE_ROT)] * 3)
@@ -111,6 +115,20 @@ SETTLE_REGULARISATION = 1e-9  # x trace of the Jacobian, added to its diagonal
 SETTLE_START_Z = -1e-3     # m: the tibia starts 1 mm below the condyles
 
 
+def newton_steps(residual, x0, iters: int = SETTLE_ITERATIONS):
+    """``iters`` damped Newton steps on ``residual(x) = 0`` from ``x0`` (Jacobian by ``jax.jacfwd``, each step
+    clipped to ``SETTLE_STEP_LIMIT`` per DOF, the diagonal regularised by ``SETTLE_REGULARISATION``)."""
+    jac = jax.jacfwd(residual)
+
+    def newton(x, _):
+        J = jac(x)
+        dx = -jnp.linalg.solve(J + SETTLE_REGULARISATION * jnp.eye(len(x)) * jnp.trace(J), residual(x))
+        return x + jnp.clip(dx, -SETTLE_STEP_LIMIT, SETTLE_STEP_LIMIT), None
+
+    x, _ = jax.lax.scan(newton, x0, None, length=iters)
+    return x
+
+
 def settle_knee(lm: LegModel, p: Params, iters: int = SETTLE_ITERATIONS):
     """Knee DOFs at static equilibrium under ligament pre-tension and condyle contact.
 
@@ -127,16 +145,8 @@ def settle_knee(lm: LegModel, p: Params, iters: int = SETTLE_ITERATIONS):
     def residual(x):
         return knee_force(lm, p, jnp.zeros(6, x.dtype).at[SETTLE_DOFS].set(x))[SETTLE_DOFS]
 
-    jac = jax.jacfwd(residual)
-
     def newton_solve(f, x0):
-        def newton(x, _):
-            J = jac(x)
-            dx = -jnp.linalg.solve(J + SETTLE_REGULARISATION * jnp.eye(len(x)) * jnp.trace(J), f(x))
-            return x + jnp.clip(dx, -SETTLE_STEP_LIMIT, SETTLE_STEP_LIMIT), None
-
-        x, _ = jax.lax.scan(newton, x0, None, length=iters)
-        return x
+        return newton_steps(f, x0, iters)
 
     def tangent_solve(lin, y):  # implicit-function derivative: one solve with the Jacobian
         return jnp.linalg.solve(jax.jacfwd(lin)(y), y)

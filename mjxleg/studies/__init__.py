@@ -23,7 +23,7 @@ from mjxleg.model.scenario import Scenario
 from mjxleg.viz import render
 
 STUDY_NAMES = ("quickstart", "buttock_mass", "kajzer", "bunketorp1983", "knee_criteria", "bumper_height",
-               "seed004_fit")
+               "seed004_fit", "components")
 
 
 class _Studies(Mapping):
