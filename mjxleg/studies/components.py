@@ -20,11 +20,13 @@ The component level of a human body model's validation (VIVA+, SAFER HBM, GHBMC)
 
 Writes ``components.csv`` (test, metric, ours, published mean / SD / range, n, source, and whether the row
 is fitted, sourced or predicted), ``parameters.csv`` (the human inputs with their sourced ranges), the curves
-(``curves_*.csv``) and figures, and ``summary.csv``.
+(``curves_*.csv``) and figures, ``summary.csv`` and ``pmhs_components.json``: the human parameter set the fit
+makes, with its provenance (copy it to ``mjxleg/model/data/paramsets/`` to install it).
 """
 
 from __future__ import annotations
 
+import datetime
 import math
 import time
 from pathlib import Path
@@ -37,10 +39,11 @@ from mjxleg import constants as C
 from mjxleg.calibration.lsq import calibrate_function
 from mjxleg.constants import AnthropometryName
 from mjxleg.model import params as P
-from mjxleg.model import published
+from mjxleg.model import paramsets, published
 from mjxleg.model.build import build
 from mjxleg.model.vocabulary import LigamentSet
 from mjxleg.rigs import components as R
+from mjxleg.sweeps import store
 from mjxleg.viz import plots
 
 DESCRIPTION = ("PMHS component tests: Ivarsson 2009 femur (bending fits the bone EI, combined loading predicted, "
@@ -61,9 +64,42 @@ FUNK = "Funk, Kerrigan & Crandall 2004, AAAM 48:215"
 IVARSSON = "Ivarsson et al. 2009, Stapp 53 (SAFER's digitisation, mjxleg/model/data/ivarsson2009_femur)"
 
 
-def human_params() -> P.Params:
-    """The human the package ships: the default set's human entries (no front-end: these rigs have none)."""
-    return P.default_params(scopes=("human",))
+SET_NAME = "pmhs_components"
+
+
+def start_params() -> P.Params:
+    """The fit's start: the ``assumed`` set, so a fit never starts from an earlier fit."""
+    return P.default_params(param_set=paramsets.ASSUMED)
+
+
+def param_set_of(fit, fitted_tests, quick: bool) -> paramsets.ParamSet:
+    """The human parameter set the fit makes (``mjxleg/model/data/paramsets/pmhs_components.json`` once copied
+    there), with its provenance: reference, columns, loss, bounds, the tests kept out, the revision."""
+    rev, dirty = store.git_revision()
+    lo, hi = FIT_BOUNDS
+    entry = paramsets.Entry(
+        name="bone_stiffness_scale", value=round(fit.values["bone_stiffness_scale"], 6), unit="1", scope="human",
+        start=fit.start["bone_stiffness_scale"], lower=lo, upper=hi,
+        source=(f"fitted by mjxleg run components to the Ivarsson et al. 2009 pure-bending PMHS femur tests "
+                f"{', '.join(fitted_tests)} (impactor force-time, contact to peak); bounds x{lo:g}-x{hi:g} of "
+                f"FEMUR_EI, wider than the sourced x{ei_sourced_range()[0]:.2f}-x{ei_sourced_range()[1]:.2f} "
+                f"(cortical E and area, parameters.csv), so that a fit on a bound shows"))
+    prov = {
+        "reference": f"{IVARSSON}: tests {', '.join(fitted_tests)} (mode bending)",
+        "columns": ["impactor force vs time, contact onset to the test's force peak, every 0.5 ms"],
+        "kept_out": "the 18 combined-loading tests (predictions), the femur/tibia 3-point and knee tests",
+        "loss": "mean squared residual of the force relative to each test's peak force",
+        "method": "mjxleg.calibration.lsq.calibrate_function: scipy.optimize.least_squares (trf) in log "
+                  "coordinates, jax.jacfwd Jacobian of rigs.components.three_point_bending",
+        "rig": "SAFER HBM v11's set-up (free length per test, measured displacement from contact, foam pad); "
+               "pivot at mid-depth of each cup (constants.IVARSSON_PIVOT_IN_CUP)",
+        "anthropometry": ANTHROPOMETRY,
+        "final_loss": float(fit.loss), "n_evaluations": int(fit.n_evaluations), "wall_s": round(fit.wall_s, 1),
+        "on_bound": list(fit.on_bound), "git_revision": rev, "git_dirty": dirty,
+        "date": datetime.date.today().isoformat(), "quick": bool(quick),
+    }
+    return paramsets.ParamSet(SET_NAME, "the human's bone flexural rigidity fitted to PMHS femur tests "
+                              "(Ivarsson 2009, pure bending)", (entry,), prov)
 
 
 def pad() -> R.Pad:
@@ -260,7 +296,7 @@ def run(out_dir: Path, *, quick: bool = False) -> pd.DataFrame:
     out_dir = Path(out_dir)
     lm = build(ANTHROPOMETRY)
     beam, foam = R.bone_beam(lm, "femur"), pad()
-    p0 = human_params()
+    p0 = start_params()
     cases = ivarsson_cases()
     if quick:   # one test of each mode
         cases = [c for c in cases if c["test"] in ("1_34", "1_05")]
@@ -307,6 +343,7 @@ def run(out_dir: Path, *, quick: bool = False) -> pd.DataFrame:
         sourced_range=("E 16.4-17 GPa (VIVA+; Reilly & Burstein 1975) x I of a femoral shaft tube, cortical area "
                        "193-372 mm^2 (VIVA+), outer radius ASSUMPTION constants.FEMUR_SHAFT_OUTER_RADIUS"))])
     params_table.to_csv(out_dir / "parameters.csv", index=False)
+    (out_dir / f"{SET_NAME}.json").write_text(param_set_of(fit, fitted_tests, quick).to_json())
     _figures(out_dir, pd.concat(curves, ignore_index=True), ivar, knee_curves)
     counted = comp[comp["counted"]]
     summary = pd.DataFrame([dict(
