@@ -1,14 +1,15 @@
-"""seed004_fit: fit the assumed front-end and bone inputs to seed 004's full-body peaks; predict the rest.
+"""seed004_fit: fit the car's front-end inputs to seed 004's full-body peaks, the human fixed; predict the rest.
 
 **The fit.** Our full-body pedestrian (``setup="full_body"``, Chinese 50th male) is struck by the
 Shape 1 and Shape 2 front-ends at 40 km/h.  Its free inputs are fitted, by
 ``mjxleg.calibration.lsq.calibrate_batched`` (the calibration API's batched least squares), to the ``full`` rows
 of seed 004 Tables A1 and A2 and to nothing else (``reference_rows``):
 
-* free (``FREE``, the inputs marked ASSUMPTION that the references identify): the force scales of the
-  bumper, BLE and lower-stiffener characteristics, shared by every shape (seed 004 Sec. 2.2 scaled
-  Shape 2 from Shape 1 "to maintain the equivalent front-end stiffness"), and the flexural-rigidity
-  scale of both long bones (EI is unsourced: docs/references.md);
+* free (``FREE``, the car's inputs marked ASSUMPTION that the references identify): the force scales of the
+  bumper, BLE and lower-stiffener characteristics and the front-end damping, shared by every shape (seed 004
+  Sec. 2.2 scaled Shape 2 from Shape 1 "to maintain the equivalent front-end stiffness");
+* fixed: the human, as the human set ``HUMAN_SET`` gives it (``pmhs_components``: the bone EI fitted to PMHS
+  femur tests by the study ``components``).  A human input is never fitted to a car-front reference;
 * compared (``FIT_METRICS``): the 7 bone moments of both shapes (14 numbers).  The MCL, ACL and
   PCL elongations are reported but not fitted.  Seed 004 says its full-body ligaments ruptured
   (Sec. 4.1: "the ligament is broken like the full body"; the MCL "breaks ... at 20 ms" in Shape 1
@@ -56,9 +57,10 @@ from mjxleg.model.vocabulary import Setup
 from mjxleg.studies import buttock_analysis as buttock
 from mjxleg.sweeps import results, store
 
-DESCRIPTION = ("fit front-end force scales and bone EI to seed 004's full-body peaks (Tables A1/A2, Full); "
-               "predict the isolated limb and the optimal buttock masses")
+DESCRIPTION = ("fit the car (front-end force scales, damping) to seed 004's full-body peaks (Tables A1/A2, Full), the "
+               "human fixed at pmhs_components; predict the isolated limb and the optimal buttock masses")
 SET_NAME = paramsets.DEFAULT
+HUMAN_SET = "pmhs_components"   # the human the car is fitted with (paramsets: the car set cites it)
 ANTHROPOMETRY = AnthropometryName.CN50M
 FIT_SHAPES = ("shape1", "shape2")
 ALL_SHAPES = ("shape0", "shape1", "shape2", "shape3")
@@ -67,19 +69,15 @@ METRICS = tuple(published.SEED004_METRICS)
 UNFITTED_METRICS = ("mcl_elongation_mm", "acl_elongation_mm", "pcl_elongation_mm")
 FIT_METRICS = tuple(m for m in METRICS if m not in UNFITTED_METRICS)
 RUPTURE_OFF_STRAIN = 2.0   # 200 % strain: no ligament of the model reaches it in these impacts
-FREE = ("bumper_stiffness_scale", "ble_stiffness_scale", "lbs_stiffness_scale", "frontend_damping",
-        "bone_stiffness_scale")
+FREE = ("bumper_stiffness_scale", "ble_stiffness_scale", "lbs_stiffness_scale", "frontend_damping")
 UNITS = {"bumper_stiffness_scale": "1", "ble_stiffness_scale": "1", "lbs_stiffness_scale": "1",
-         "frontend_damping": "N s/m", "bone_stiffness_scale": "1"}
-SCOPES = {"bumper_stiffness_scale": "seed004_frontend", "ble_stiffness_scale": "seed004_frontend",
-          "lbs_stiffness_scale": "seed004_frontend", "frontend_damping": "seed004_frontend",
-          "bone_stiffness_scale": "human"}
+         "frontend_damping": "N s/m"}
+SCOPES = {n: "seed004_frontend" for n in FREE}
 # Bounds: what we can defend without a transcribed corridor.  The front-end curves (constants.FRONTENDS)
 # reach 14-15 kN at 120 mm; a tenth of that (1.4 kN at 120 mm) is softer than any bumper or BLE we know
-# of, twice is a stiff SUV.  EI is E (17 GPa, Reilly & Burstein 1975) times an estimated I: a quarter
-# to twice that covers the spread of E (10-20 GPa) and of cortical area between specimens.
+# of, twice is a stiff SUV.
 BOUNDS = {"bumper_stiffness_scale": (0.1, 2.0), "ble_stiffness_scale": (0.1, 2.0),
-          "lbs_stiffness_scale": (0.1, 2.0), "frontend_damping": (10.0, 1000.0), "bone_stiffness_scale": (0.25, 2.0)}
+          "lbs_stiffness_scale": (0.1, 2.0), "frontend_damping": (10.0, 1000.0)}
 BOUND_REASONS = {
     "bumper_stiffness_scale": "x0.1-x2 of the generic curve (1.5-30 kN at 120 mm): softer than any bumper we know "
                               "of to a stiff SUV; no corridor transcribed (Martinez et al. 2007)",
@@ -87,13 +85,11 @@ BOUND_REASONS = {
     "lbs_stiffness_scale": "x0.1-x2 of the generic curve (1.4-28 kN at 120 mm); no corridor transcribed",
     "frontend_damping": "10-1000 N s/m per contact: 0.1-11 kN at the 11 m/s closing speed, from a negligible "
                         "viscous term to one as large as the elastic force",
-    "bone_stiffness_scale": "x0.25-x2 of E I (E = 17 GPa, Reilly & Burstein 1975, times an estimated I): the "
-                            "spread of E and of cortical area between specimens",
 }
-# six starts (bumper, BLE, LBS, damping N s/m, bone): the assumed values and five spread over the soft half
-# of the box, where the first fits went; the response is rough (hard peaks), so one start is not enough
-STARTS = np.array([[1.0, 1.0, 1.0, 100.0, 1.0], [0.3, 0.3, 0.3, 30.0, 0.5], [0.15, 0.12, 0.5, 100.0, 0.3],
-                   [0.5, 0.2, 1.0, 20.0, 0.3], [0.2, 0.15, 0.2, 50.0, 0.6], [0.12, 0.12, 1.5, 300.0, 0.28]])
+# six starts (bumper, BLE, LBS, damping N s/m): the assumed values and five spread over the soft half of the
+# box, where the first fits went; the response is rough (hard peaks), so one start is not enough
+STARTS = np.array([[1.0, 1.0, 1.0, 100.0], [0.3, 0.3, 0.3, 30.0], [0.15, 0.12, 0.5, 100.0],
+                   [0.5, 0.2, 1.0, 20.0], [0.2, 0.15, 0.2, 50.0], [0.12, 0.12, 1.5, 300.0]])
 MAX_NFEV = 20
 FD_STEP = 0.02
 MASSES = np.arange(0.0, 8.0, 1.0)
@@ -110,7 +106,8 @@ def shape_fields(shape: str) -> dict:
     return {f: float(getattr(fe, f)) for f in SHAPE_FIELDS}
 
 
-def case_params(shape: str, param_set: str = paramsets.ASSUMED, rupture: bool = False) -> P.Params:
+def case_params(shape: str, param_set: str = HUMAN_SET, rupture: bool = False) -> P.Params:
+    """One shape's Params on ``param_set`` (default the human set the car is fitted with, no car entry)."""
     p = P.default_params(shape, param_set).replace(**shape_fields(shape))
     return p if rupture else p.replace(lig_rupture_strain=RUPTURE_OFF_STRAIN)
 
@@ -125,7 +122,7 @@ def fit(table: pd.DataFrame | None = None, *, quick: bool = False, verbose: bool
         setup: str = Setup.FULL_BODY):
     """Run the calibration; returns the ``BatchedFitResult``.
 
-    ``starts``: the (nstart, 5) starting values (default ``STARTS``, or its first row when ``quick``); each
+    ``starts``: the (nstart, 4) starting values (default ``STARTS``, or its first row when ``quick``); each
     start's fit is independent of the others.  ``setup``: the model the fit simulates (the study fits the
     full body; the tests of what the fit reads run it on the isolated limb, a smaller program to compile)."""
     table = published.seed004_tables() if table is None else table
@@ -178,8 +175,9 @@ def param_set_of(r, quick: bool) -> paramsets.ParamSet:
         "date": datetime.date.today().isoformat(),
         "quick": bool(quick),
     }
-    return paramsets.ParamSet(SET_NAME, "front-end force scales and bone EI fitted to seed 004's full-body peaks",
-                              entries, prov)
+    prov["human_set"] = f"{HUMAN_SET} (fixed in the fit; mjxleg/model/data/paramsets/{HUMAN_SET}.json)"
+    return paramsets.ParamSet(SET_NAME, "front-end force scales and damping fitted to seed 004's full-body peaks, "
+                              f"the human fixed at {HUMAN_SET}", entries, prov, human_set=HUMAN_SET)
 
 
 def _rows(sc: Scenario, plist: list) -> pd.DataFrame:
