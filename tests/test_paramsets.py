@@ -21,11 +21,42 @@ from mjxleg.model.params import FIELDS, RANGES, default_params
 from mjxleg.studies import seed004_fit
 
 CALIBRATED = paramsets.load(paramsets.DEFAULT)
+HUMAN = paramsets.load(seed004_fit.HUMAN_SET)
 
 
-def test_names_list_both_sets():
+def test_names_list_every_set():
     assert paramsets.names()[0] == paramsets.ASSUMED
-    assert paramsets.DEFAULT in paramsets.names()
+    assert paramsets.DEFAULT in paramsets.names() and seed004_fit.HUMAN_SET in paramsets.names()
+
+
+def test_the_car_set_cites_the_human_set_and_holds_no_human_entry():
+    """The human is fitted to the human's references, the car to the car's (issue 34): the default set holds the
+    car's inputs only and cites the component-fitted human, whose entries are all human."""
+    assert CALIBRATED.human_set == seed004_fit.HUMAN_SET
+    assert all(e.scope == "seed004_frontend" for e in CALIBRATED.entries)
+    assert HUMAN.entries and all(e.scope == "human" for e in HUMAN.entries) and HUMAN.human_set is None
+    assert "Ivarsson" in HUMAN.provenance["reference"]
+    p = default_params("shape1")
+    for e in HUMAN.entries + CALIBRATED.entries:
+        np.testing.assert_allclose(float(getattr(p, e.name)), e.value, rtol=1e-6, err_msg=e.name)
+
+
+def test_no_fitted_input_lies_on_its_bound_and_the_human_is_inside_its_sourced_range():
+    """Reference: the 2 % (in log) margin of the issue's standard; the sourced EI range of the study components
+    (cortical E and area)."""
+    from mjxleg.studies import components
+
+    for e in HUMAN.entries + CALIBRATED.entries:
+        assert min(np.log(e.value / e.lower), np.log(e.upper / e.value)) >= 0.02, e
+    lo, hi = components.ei_sourced_range()
+    bone = {e.name: e.value for e in HUMAN.entries}["bone_stiffness_scale"]
+    assert lo <= bone <= hi
+
+
+def test_a_car_set_with_a_human_entry_of_its_own_is_refused():
+    text = CALIBRATED.to_json().replace('"scope": "seed004_frontend"', '"scope": "human"', 1)
+    with pytest.raises(ParamError, match="must hold no human entry"):
+        paramsets.from_json(text)
 
 
 def test_assumed_set_is_the_constants():
@@ -34,7 +65,7 @@ def test_assumed_set_is_the_constants():
         assert float(getattr(p, name)) == 1.0, name   # the scales' definition: 1
     np.testing.assert_allclose(float(p.frontend_damping), float(C.FRONTEND_DAMPING))
     np.testing.assert_allclose(float(p.lig_rupture_strain), float(C.LIG_RUPTURE_STRAIN))
-    for e in CALIBRATED.entries:   # each fit records the assumed value it started from
+    for e in CALIBRATED.entries + HUMAN.entries:   # each fit records the assumed value it started from
         np.testing.assert_allclose(float(getattr(p, e.name)), e.start, rtol=1e-6, err_msg=e.name)
 
 
@@ -47,9 +78,9 @@ def test_default_is_the_calibrated_set():
 
 def test_human_scope_leaves_the_front_end_alone():
     p = default_params("shape1", scopes=("human",))
-    human = {e.name for e in CALIBRATED.entries if e.scope == "human"}
-    assert human, "the calibrated set has no human entry"
-    for e in CALIBRATED.entries:
+    human = {e.name for e in HUMAN.entries}
+    assert human, "the human set has no entry"
+    for e in CALIBRATED.entries + HUMAN.entries:
         want = e.value if e.name in human else float(getattr(default_params("shape1", paramsets.ASSUMED), e.name))
         np.testing.assert_allclose(float(getattr(p, e.name)), want, rtol=1e-6, err_msg=e.name)
 
@@ -74,7 +105,7 @@ def test_recorded_fit_matches_what_the_study_reads_today():
     """The set names the fit's columns and the digest of the table it read; both must still hold, or the
     checked-in set is stale and ``mjxleg run seed004_fit`` must be rerun."""
     prov = CALIBRATED.provenance
-    assert tuple(prov["columns"]) == seed004_fit.FIT_METRICS
+    assert tuple(prov["columns"]) == seed004_fit.FIT_COLUMNS
     assert tuple(prov["cases"]) == seed004_fit.FIT_SHAPES
     digest = hashlib.sha256(data.path("seed004_tables_A1_A2.csv").read_bytes()).hexdigest()
     assert prov["reference_sha256"] == digest
@@ -99,7 +130,7 @@ def test_bad_scope_is_refused():
 
 
 def test_bad_scope_in_a_file_is_refused():
-    text = CALIBRATED.to_json().replace('"scope": "human"', '"scope": "everywhere"')
+    text = HUMAN.to_json().replace('"scope": "human"', '"scope": "everywhere"')
     with pytest.raises(ParamError, match="scope 'everywhere'"):
         paramsets.from_json(text)
 

@@ -42,8 +42,11 @@ def test_reference_rows_are_the_full_rows_only():
     assert len(rows) == 2
     for s, row in zip(seed004_fit.FIT_SHAPES, rows):
         want = tab[(tab["model"] == "full") & (tab["shape"] == s)].iloc[0]
-        assert list(row.index) == list(seed004_fit.FIT_METRICS)
-        np.testing.assert_array_equal(row.to_numpy(), want[list(seed004_fit.FIT_METRICS)].to_numpy(dtype=float))
+        assert list(row.index) == list(seed004_fit.FIT_COLUMNS)
+        moments = list(seed004_fit.FIT_METRICS)
+        np.testing.assert_array_equal(row[moments].to_numpy(), want[moments].to_numpy(dtype=float))
+        # seed 004 Sec. 4.1: the MCL ruptures at 20 ms (Shape 1) and 22.5 ms (Shape 2)
+        assert row[seed004_fit.RUPTURE_TARGET] == {"shape1": 0.020, "shape2": 0.0225}[s]
 
 
 @pytest.mark.slow
@@ -114,11 +117,6 @@ def test_params_not_batched_over_the_cases_is_refused():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=False, reason=(
-    "machine-dependent: the fit is flat in lbs_stiffness_scale, and on the CI machine of 2026-12-21 the commit that "
-    "recorded the set (3483b24) and this one both end at final loss 0.79694 against the recorded 0.79561 and at "
-    "lbs_stiffness_scale 0.506 against 0.421; the refit of the car with rupture on (the validated-human work) "
-    "replaces this set"))
 def test_checked_in_set_equals_a_fresh_fit():
     """Acceptance of the calibrated model: the fit ``mjxleg run seed004_fit`` makes (``seed004_fit.fit`` on
     seed 004's tables, then ``param_set_of``, as ``seed004_fit.run`` does) reproduces the checked-in
@@ -126,8 +124,8 @@ def test_checked_in_set_equals_a_fresh_fit():
 
     Run from the winning start of the record only: the starts are fitted one after another and independently
     (``calibrate_batched``), so that start's fit is the study's.  What this leaves unchecked is the choice
-    among the six starts (their recorded final losses are 0.796-0.837); ``mjxleg run seed004_fit`` reruns
-    all six.  The study's tables, predictions and plot after the fit are left to the study run."""
+    among the six starts; ``mjxleg run seed004_fit`` reruns all six.  The study's tables, predictions and plot
+    after the fit are left to the study run."""
     shipped = paramsets.load(paramsets.DEFAULT)
     prov = shipped.provenance
     best = int(np.argmin(prov["final_losses"]))

@@ -113,3 +113,9 @@ def ivarsson2009_channel(channel: str) -> pd.DataFrame:
 def ivarsson2009_foam() -> pd.DataFrame:
     """SAFER's nominal stress-strain curve of the Ivarsson 2009 foam pad: columns strain, stress_MPa."""
     return pd.read_csv(data.path("ivarsson2009_foam.csv"), comment="#")
+
+
+# Seed 004 Sec. 4.1: the full body's MCL "breaks ... at 20 ms" (Shape 1) and "at about 22.5 ms" (Shape 2).
+SEED004_MCL_RUPTURE_TIME = {"shape1": 0.020, "shape2": 0.0225}   # s
+SEED004_MCL_RUPTURE_SOURCE = ("seed 004 (Ma et al. 2020) Sec. 4.1: full-body MCL rupture at 20 ms (Shape 1), 22.5 ms "
+                              "(Shape 2)")

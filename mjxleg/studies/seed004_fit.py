@@ -68,6 +68,8 @@ SHAPE_FIELDS = ("bumper_height", "ble_height", "lbs_height", "ble_setback", "lbs
 METRICS = tuple(published.SEED004_METRICS)
 UNFITTED_METRICS = ("mcl_elongation_mm", "acl_elongation_mm", "pcl_elongation_mm")
 FIT_METRICS = tuple(m for m in METRICS if m not in UNFITTED_METRICS)
+RUPTURE_TARGET = "soft_amcl_rupture_time"   # SI metric (s): the smooth rupture time of our MCL (seed 004's MCL)
+FIT_COLUMNS = FIT_METRICS + (RUPTURE_TARGET,)
 RUPTURE_OFF_STRAIN = 2.0   # 200 % strain: no ligament of the model reaches it in these impacts
 FREE = ("bumper_stiffness_scale", "ble_stiffness_scale", "lbs_stiffness_scale", "frontend_damping")
 UNITS = {"bumper_stiffness_scale": "1", "ble_stiffness_scale": "1", "lbs_stiffness_scale": "1",
@@ -106,16 +108,22 @@ def shape_fields(shape: str) -> dict:
     return {f: float(getattr(fe, f)) for f in SHAPE_FIELDS}
 
 
-def case_params(shape: str, param_set: str = HUMAN_SET, rupture: bool = False) -> P.Params:
+def case_params(shape: str, param_set: str = HUMAN_SET, rupture: bool = True) -> P.Params:
     """One shape's Params on ``param_set`` (default the human set the car is fitted with, no car entry)."""
     p = P.default_params(shape, param_set).replace(**shape_fields(shape))
     return p if rupture else p.replace(lig_rupture_strain=RUPTURE_OFF_STRAIN)
 
 
 def reference_rows(table: pd.DataFrame) -> list:
-    """The fit's reference: the ``full`` rows of Shapes 1 and 2, ``FIT_METRICS`` only (nothing else is read)."""
+    """The fit's reference: the ``full`` rows of Shapes 1 and 2, ``FIT_METRICS`` only (nothing else is read), and
+    the MCL rupture time of seed 004 Sec. 4.1 (``RUPTURE_TARGET``, s)."""
     full = table[table["model"] == "full"].set_index("shape")
-    return [full.loc[s, list(FIT_METRICS)].astype(float) for s in FIT_SHAPES]
+    rows = []
+    for s in FIT_SHAPES:
+        r = full.loc[s, list(FIT_METRICS)].astype(float)
+        r[RUPTURE_TARGET] = published.SEED004_MCL_RUPTURE_TIME[s]
+        rows.append(r)
+    return rows
 
 
 def fit(table: pd.DataFrame | None = None, *, quick: bool = False, verbose: bool = True, starts=None,
@@ -151,14 +159,16 @@ def param_set_of(r, quick: bool) -> paramsets.ParamSet:
         "reference": "seed 004 (Ma et al. 2020) Tables A1 (shape1) and A2 (shape2), rows model = 'full' "
                      "(mjxleg/model/data/seed004_tables_A1_A2.csv)",
         "reference_sha256": _table_digest(),
-        "columns": list(FIT_METRICS),
+        "columns": list(FIT_COLUMNS),
+        "rupture_reference": published.SEED004_MCL_RUPTURE_SOURCE,
         "columns_not_fitted": {m: "seed 004 reads it at the rupture of its FE ligament (Sec. 4.1); our "
                                   "intact ligaments cannot reach it" for m in UNFITTED_METRICS},
         "cases": list(FIT_SHAPES),
         "loss": "mean squared relative residual (m - ref) / |ref| over cases x columns (mse_rel)",
         "method": "mjxleg.calibration.lsq.calibrate_batched: scipy.optimize.least_squares (trf) in log coordinates, "
                   f"forward differences (relative step {FD_STEP}) in one batched rollout per evaluation",
-        "rupture": f"off in the fit: lig_rupture_strain = {RUPTURE_OFF_STRAIN}",
+        "rupture": f"on in the fit, as seed 004's ligaments ruptured: lig_rupture_strain = {C.LIG_RUPTURE_STRAIN.value}"
+                   " (seed 002)",
         "scenario": repr(scenario(quick)),
         "starts": [[float(v) for v in row] for row in r.start_values],
         "final_values": [[float(v) for v in row] for row in r.final_values],
@@ -203,7 +213,7 @@ def run(out_dir: Path, *, quick: bool = False) -> pd.DataFrame:
     r.history.to_csv(out_dir / "loss_history.csv", index=False)
     over = pset.overrides()
 
-    # fit.csv: every metric of the fitted shapes (rupture off), fitted or not
+    # fit.csv: every metric of the fitted shapes (rupture on, as the fit), fitted or not
     full_ref = tab[tab["model"] == "full"].set_index("shape")
     sc_full = scenario(quick)
     nb = r.batch_size
@@ -214,11 +224,20 @@ def run(out_dir: Path, *, quick: bool = False) -> pd.DataFrame:
     fb.to_csv(out_dir / "full_body.csv", index=False)
     fit_rows = []
     for s in FIT_SHAPES:
-        ours = fb[(fb["shape"] == s) & ~fb["rupture"]].iloc[0]
+        ours = fb[(fb["shape"] == s) & fb["rupture"]].iloc[0]
         for m in METRICS:
             seed = float(full_ref.loc[s, m])
             fit_rows.append({"shape": s, "metric": m, "ours": float(ours[m]), "seed": seed,
                              "relerr": (float(ours[m]) - seed) / seed, "fitted": m in FIT_METRICS})
+        t_seed = 1e3 * published.SEED004_MCL_RUPTURE_TIME[s]
+        t_ours = float(ours["mcl_rupture_ms"])
+        fit_rows.append({"shape": s, "metric": "mcl_rupture_ms", "ours": t_ours, "seed": t_seed,
+                         "relerr": (t_ours - t_seed) / t_seed, "fitted": True})
+        at_rup = mcl_elongation_at_rupture_mm()
+        fit_rows.append({"shape": s, "metric": "mcl_elongation_at_rupture_mm", "ours": at_rup,
+                         "seed": float(full_ref.loc[s, "mcl_elongation_mm"]),
+                         "relerr": (at_rup - float(full_ref.loc[s, "mcl_elongation_mm"]))
+                         / float(full_ref.loc[s, "mcl_elongation_mm"]), "fitted": False})
     fitdf = pd.DataFrame(fit_rows)
     fitdf.to_csv(out_dir / "fit.csv", index=False)
     defaults = P.default_params("shape1", paramsets.ASSUMED)
@@ -227,7 +246,7 @@ def run(out_dir: Path, *, quick: bool = False) -> pd.DataFrame:
                    "at_bound": bool(np.isclose(r.values[n], BOUNDS[n], rtol=1e-3).any()),
                    "source": BOUND_REASONS[n]} for n in FREE]).to_csv(out_dir / "parameters.csv", index=False)
 
-    # predictions: the isolated limb, 0-7 kg, every shape (rupture off, as the fit)
+    # predictions: the isolated limb, 0-7 kg, every shape (rupture on at 25 %, as the fit)
     sc_iso = scenario(quick, "isolated")
     shapes = FIT_SHAPES if quick else ALL_SHAPES
     masses = np.array([0.0, 7.0]) if quick else MASSES
@@ -240,6 +259,14 @@ def run(out_dir: Path, *, quick: bool = False) -> pd.DataFrame:
     _plot(fitdf, iso, tab, out_dir / "fit_vs_seed.png")
     _print(r, fitdf, pred, fb, time.perf_counter() - t0)
     return fitdf
+
+
+def mcl_elongation_at_rupture_mm() -> float:
+    """Our MCL's elongation when it ruptures, as seed 004 reads its own (Sec. 4.1: at rupture): from its length
+    at rest in the knee (``1 + LIG_PRESTRAIN`` of the untensed length) to ``1 + lig_rupture_strain`` of it."""
+    lm = scenario().model()
+    rest = float(lm.ligaments.rest_length[list(lm.ligaments.names).index("AMCL")])
+    return 1e3 * rest * (float(C.LIG_RUPTURE_STRAIN) - float(C.LIG_PRESTRAIN))
 
 
 def predictions(iso: pd.DataFrame, fb: pd.DataFrame, tab: pd.DataFrame) -> pd.DataFrame:
@@ -277,7 +304,7 @@ def predictions(iso: pd.DataFrame, fb: pd.DataFrame, tab: pd.DataFrame) -> pd.Da
     pub = published.seed004_optimal_mass().set_index("shape")["optimal_mass_kg"]
     parts = []
     for s in sorted(set(iso["shape"])):
-        full = fb[(fb["shape"] == s) & ~fb["rupture"]]
+        full = fb[(fb["shape"] == s) & fb["rupture"]]
         if not full.empty:
             parts.append(buttock.relative_errors(iso[iso["shape"] == s].reset_index(drop=True),
                                                  full[list(METRICS)].iloc[0]))
@@ -330,7 +357,7 @@ def _print(r, fitdf: pd.DataFrame, pred: pd.DataFrame, fb: pd.DataFrame, wall: f
             print(f"  {n:24s} {r.values[n]:.4g}   bounds [{lo:g}, {hi:g}]")
         print(f"fit: {r.n_evaluations} batched evaluations ({r.n_simulations} simulations, batch {r.batch_size}), "
               f"compile {r.compile_s:.0f} s, fit wall {r.wall_s:.0f} s")
-        print("Full body vs seed 004 Tables A1/A2, full rows (rupture off); * = fitted metric:")
+        print("Full body vs seed 004 Tables A1/A2, full rows (rupture on, 25 %); * = fitted metric:")
         show = fitdf.assign(metric=[m + (" *" if f else "") for m, f in zip(fitdf["metric"], fitdf["fitted"])],
                             relerr_pct=(100 * fitdf["relerr"]).round(1)).drop(columns=["relerr", "fitted"])
         print(show.round(1).to_string(index=False))
