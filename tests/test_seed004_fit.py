@@ -144,7 +144,7 @@ def test_predictions_on_a_hand_made_case():
     metrics = list(seed004_fit.METRICS)
     iso = tab[tab["model"] == "isolated"][["shape", "butt_mass_kg", *metrics]].copy()
     iso[metrics] = iso[metrics] * 1.1
-    fb = iso[iso["butt_mass_kg"] == 3.0].drop(columns="butt_mass_kg").assign(rupture=False)
+    fb = iso[iso["butt_mass_kg"] == 3.0].drop(columns="butt_mass_kg").assign(rupture=True)
     pred = seed004_fit.predictions(iso.reset_index(drop=True), fb.reset_index(drop=True), tab)
     per = pred[pred["kind"] == "isolated"]
     assert len(per) == 2 * 8 * len(metrics)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pandas as pd
 
+from mjxleg.constants import FrontendName
 from mjxleg.model import data
 
 # the columns of a table of relative errors against a reference (seed 004 Eq. (1)): one per metric, and their mean
@@ -116,6 +117,6 @@ def ivarsson2009_foam() -> pd.DataFrame:
 
 
 # Seed 004 Sec. 4.1: the full body's MCL "breaks ... at 20 ms" (Shape 1) and "at about 22.5 ms" (Shape 2).
-SEED004_MCL_RUPTURE_TIME = {"shape1": 0.020, "shape2": 0.0225}   # s
+SEED004_MCL_RUPTURE_TIME = {FrontendName.SHAPE1.value: 0.020, FrontendName.SHAPE2.value: 0.0225}   # s
 SEED004_MCL_RUPTURE_SOURCE = ("seed 004 (Ma et al. 2020) Sec. 4.1: full-body MCL rupture at 20 ms (Shape 1), 22.5 ms "
                               "(Shape 2)")
