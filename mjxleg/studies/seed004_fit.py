@@ -10,17 +10,17 @@ of seed 004 Tables A1 and A2 and to nothing else (``reference_rows``):
   Sec. 2.2 scaled Shape 2 from Shape 1 "to maintain the equivalent front-end stiffness");
 * fixed: the human, as the human set ``HUMAN_SET`` gives it (``pmhs_components``: the bone EI fitted to PMHS
   femur tests by the study ``components``).  A human input is never fitted to a car-front reference;
-* compared (``FIT_METRICS``): the 7 bone moments of both shapes (14 numbers).  The MCL, ACL and
-  PCL elongations are reported but not fitted.  Seed 004 says its full-body ligaments ruptured
-  (Sec. 4.1: "the ligament is broken like the full body"; the MCL "breaks ... at 20 ms" in Shape 1
-  and "at about 22.5 ms" in Shape 2) and that it read each elongation "at the time of rupture
-  occurring or maximum value".  Its full-body 29-31 mm (MCL) and 15-19 mm (ACL, PCL) are therefore
-  elongations at or after the rupture of its FE ligaments; with intact ligaments its own isolated
-  limb stretches ACL 2.4-3.5 mm and PCL 1.0-1.4 mm (Table A2, 0-2 kg), as ours does.  An intact
-  ligament model cannot reach them, and chasing them distorts the fit of the moments.
-* ligament rupture is off in the fit (``RUPTURE_OFF_STRAIN``): seed 004's MCL elongations
-  (29-31 mm) exceed what our MCL stretches before seed 002's 25 % rupture strain.  Rupture is
-  reported separately as the injury outcome (``full_body.csv``, default 25 %).
+* compared (``FIT_COLUMNS``): the 7 bone moments of both shapes and the MCL rupture time of each (seed 004
+  Sec. 4.1: the MCL "breaks ... at 20 ms" in Shape 1 and "at about 22.5 ms" in Shape 2; ``RUPTURE_TARGET``,
+  the smooth rupture time of our anterior MCL): 16 numbers;
+* ligament rupture is on in the fit, at seed 002's 25 %, as seed 004's ligaments ruptured.  The MCL, ACL
+  and PCL elongations are reported, not fitted: seed 004 read each "at the time of rupture occurring or
+  maximum value", and its 29-31 mm (MCL) are elongations of a disrupted FE knee; ours is reported at
+  rupture (``mcl_elongation_at_rupture_mm``) beside its peak;
+* the Jacobian is forward differences in one batched rollout, not jax derivatives: for the full body the
+  forward-mode step of ``mjxleg.calibrate`` took 311 s to compile and over 9 minutes per step on 2 cores
+  (2 cases x 2 starts x 5 tangents), where one batched call of the fit's 10 variants takes 0.3 s
+  (docs/calibration.md);
 * sourced values stay as sourced: seed 002's ligament stiffness, lengths and pre-strain, condyle
   stiffness, the anthropometry and the front-end heights.
 
