@@ -182,3 +182,17 @@ def test_bending_plate_slides_and_shearing_ground_does_not(quick_study):
     be = s[(s["setup"] == "bending") & (s["speed_kmh"] == 40.0)].iloc[0]
     assert sh["peak_shear_mm"] > be["peak_shear_mm"]
     assert be["peak_bending_deg"] > sh["peak_bending_deg"]
+
+
+def test_prediction_takes_each_rig_on_its_stated_side():
+    """studies.kajzer.prediction: seed 002's 25 % rows only, shearing on the lateral side and bending on the
+    medial side (valgus), both speeds; a hand-made timing table (exact)."""
+    from mjxleg.studies import kajzer as study
+
+    rows = [dict(impact_side=side, rupture_strain_source=src, setup=rig, speed_kmh=v, in_table2_window=ok)
+            for side in ("lateral", "medial") for src in ("seed002", "fitted") for rig in ("shearing", "bending")
+            for v, ok in ((20.0, False), (40.0, side == "lateral"))]
+    pred = study.prediction(pd.DataFrame(rows))
+    assert len(pred) == 4 and set(pred["rupture_strain_source"]) == {"seed002"}
+    assert set(zip(pred["setup"], pred["impact_side"])) == {("shearing", "lateral"), ("bending", "medial")}
+    assert int(pred["in_table2_window"].sum()) == 1

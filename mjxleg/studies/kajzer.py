@@ -36,6 +36,12 @@ from mjxleg.sweeps import results, runner
 DESCRIPTION = ("Kajzer shearing/bending rigs at 20 and 40 km/h, friction and ligament-stiffness study, "
                "first rupture against seed 002 Table 2")
 SIDES = ("lateral", "medial")
+# The prediction's side per rig, stated before the run and the same at both speeds, for the loading the tests
+# describe: shearing struck laterally below the knee (Kajzer et al. 1997, the seed's lateral shearing set-up);
+# bending with the knee in valgus, where the tests' MCL ruptured.  With the femur held by its screws, a strike at
+# the ankle from the medial side drives the ankle laterally and opens the knee medially (valgus); a lateral strike
+# there bends it in varus.
+PREDICTION_SIDE = {"shearing": Side.LATERAL.value, "bending": Side.MEDIAL.value}
 SPEEDS_KMH = (20.0, 40.0)
 FRICTION_FACTORS = (0.5, 1.0, 2.0)
 STIFFNESS_FACTORS = (0.5, 1.0, 2.0)
@@ -347,6 +353,13 @@ def _timing(summary: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def prediction(timing: pd.DataFrame) -> pd.DataFrame:
+    """The prediction at seed 002's 25 %: each rig on its ``PREDICTION_SIDE``, both speeds (rows of ``timing``)."""
+    sel = timing[(timing["rupture_strain_source"] == "seed002")
+                 & (timing["impact_side"] == timing["setup"].map(PREDICTION_SIDE))]
+    return sel.reset_index(drop=True)
+
+
 def _print(summary, effects, timing, cal_rows) -> None:
     with pd.option_context("display.width", 220, "display.max_columns", 30):
         for r in cal_rows:
@@ -354,6 +367,11 @@ def _print(summary, effects, timing, cal_rows) -> None:
                   f"model {r['model_value']:.4g}, loss {r['final_loss']:.3g}; {r['note']})")
         print("\nFirst rupture against seed 002 Table 2 (friction 0.2, reference stiffness):")
         print(timing.round(1).to_string(index=False))
+        pred = prediction(timing)
+        if len(pred) == len(kajzer.RIGS) * len(SPEEDS_KMH):
+            print(f"\nPrediction at seed 002's 25 % on the stated sides ({PREDICTION_SIDE}): "
+                  f"{int(pred['in_table2_window'].sum())} of {len(pred)} first ruptures inside the tests' windows "
+                  f"(seed 002's own model: 2 of 4)")
         if len(effects):
             show = effects[(effects["value"].isin([0.4, 2.0]))]
             print("\nParameter effects (ratio varied / reference) at 10 and 25 ms:")
