@@ -100,6 +100,11 @@ KNEE_SOFT_TISSUE_ROT3 = _c(
     "ASSUMPTION: cubic hardening of the knee soft tissue (skin, pes anserinus, gastrocnemius): 82 N m at 30 deg, "
     "600 N m at 60 deg; bounds the bending of a knee whose ligaments have all ruptured. Calibrate against "
     "post-rupture PMHS bending angles (seed 002 Fig. 16) before trusting results after rupture")
+KNEE_MUSCLE_TONE = _c(
+    1.0, "1", "definition: scale of the knee's soft-tissue restraint (KNEE_SOFT_TISSUE_*, muscle tone) in a living "
+    "pedestrian (Params.knee_muscle_tone); 0 in the rigs of PMHS specimens, which have no muscle tone (active muscle "
+    "raised an FE knee's lateral bending stiffness by 58 %, Soni et al. 2009; tensed muscles raised living knees' "
+    "varus-valgus stiffness 2-4 x, Markolf et al. 1978)")
 KNEE_TRANS_DAMPING = _c(
     20.0, "N s/m",
     "ASSUMPTION: small passive damping of the three knee translations, for numerical regularity")

@@ -140,7 +140,7 @@ def test_knee_valgus_rig_is_in_equilibrium_and_fails_at_the_rupture_strain(lm, p
     o = R.knee_valgus_bending(lm, p, max_angle=math.radians(30.0), n=61, rate=0.0)
     q = np.asarray(o["q"])
     for i in (10, 30, 60):
-        res = np.asarray(K.knee_force(lm, p, jnp.asarray(q[i]), soft_tissue=False))[R.KNEE_FREE]
+        res = np.asarray(K.knee_force(lm, p.replace(knee_muscle_tone=0.0), jnp.asarray(q[i])))[R.KNEE_FREE]
         assert np.max(np.abs(res)) < 1e-2
     m = np.asarray(o["moment"])
     assert np.all(np.diff(m) > 0)                       # a stiffening knee before the first failure
@@ -151,7 +151,7 @@ def test_knee_valgus_rig_is_in_equilibrium_and_fails_at_the_rupture_strain(lm, p
     s_at = np.interp(float(o["failure_angle"]), a, strain[:, i])
     assert s_at == pytest.approx(float(p.lig_rupture_strain), abs=1e-3)
     # the muscle-tone restraint adds moment; the rate adds the ligament dampers
-    on = R.knee_valgus_bending(lm, p, max_angle=math.radians(30.0), n=61, rate=0.0, soft_tissue=True)
+    on = R.knee_valgus_bending(lm, p, max_angle=math.radians(30.0), n=61, rate=0.0, muscle_tone=1.0)
     assert np.all(np.asarray(on["elastic_moment"])[10:] > m[10:])
     fast = R.knee_valgus_bending(lm, p, max_angle=math.radians(30.0), n=61)
     assert np.all(np.asarray(fast["moment"])[10:] > m[10:])

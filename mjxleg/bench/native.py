@@ -99,8 +99,9 @@ def native_models(sc, sensors: bool = False):
         m.jnt_stiffness[m.dof_jntid[dof]] = k * bone
         m.dof_damping[dof] = b * np.sqrt(bone)
     kd = [float(C.KNEE_TRANS_DAMPING)] * 3 + [float(C.KNEE_ROT_DAMPING)] * 3
+    tone = float(base.knee_muscle_tone)
     for dof, k, b in zip(limb.knee_dof, knee.KNEE_SOFT_TISSUE_K, kd):
-        m.jnt_stiffness[m.dof_jntid[dof]] = k
+        m.jnt_stiffness[m.dof_jntid[dof]] = k * tone
         m.dof_damping[dof] = b
     for dof in limb.ankle_dof:
         m.jnt_stiffness[m.dof_jntid[dof]] = float(C.ANKLE_STIFFNESS)

@@ -51,6 +51,7 @@ class Params:
     condyle_stiffness: Any
     condyle_damping: Any
     bone_stiffness_scale: Any
+    knee_muscle_tone: Any        # scale of the knee's muscle-tone restraint: 1 a living pedestrian, 0 a PMHS specimen
     support_stiffness: Any       # Kajzer rig: each femur support screw (N/m)
     plate_free: Any              # Kajzer rig: 1 = the foot plate slides freely in x (bending), 0 = fixed ground
     # seed 000 fracturable joints (mjxleg.physics.fracture; used when Scenario.fracture is not "none")
@@ -121,6 +122,7 @@ RANGES: Mapping[str, tuple] = {
     "condyle_stiffness": (1e3, 1e8, "N/m", True),
     "condyle_damping": (0.0, 1e5, "N s/m", True),
     "bone_stiffness_scale": (0.01, 100.0, "1", True),
+    "knee_muscle_tone": (0.0, 10.0, "1", True),
     "support_stiffness": (0.0, 1e8, "N/m", True),
     "plate_free": (0.0, 1.0, "1", True),
     "femur_fracture_force": (0.0, 1e5, "N", True),
@@ -165,7 +167,7 @@ def default_params(frontend: str = C.FrontendName.SHAPE1, param_set: str = param
         lig_rupture_strain=f(float(C.LIG_RUPTURE_STRAIN)), lig_toe_strain=f(float(C.LIG_TOE_STRAIN)),
         damage_width=f(float(C.LIG_DAMAGE_WIDTH)),
         condyle_stiffness=f(float(C.CONDYLE_STIFFNESS)), condyle_damping=f(float(C.CONDYLE_DAMPING)),
-        bone_stiffness_scale=f(1.0),
+        bone_stiffness_scale=f(1.0), knee_muscle_tone=f(float(C.KNEE_MUSCLE_TONE)),
         support_stiffness=f(float(C.KAJZER_SUPPORT_STIFFNESS)), plate_free=f(0.0),
         femur_fracture_force=f(float(C.FEMUR_FRACTURE_FORCE_FLOOR)),
         tibia_fracture_force=f(float(C.TIBIA_FRACTURE_FORCE_FLOOR)),

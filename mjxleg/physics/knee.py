@@ -70,7 +70,7 @@ def knee_lengths_and_penetrations(lm: LegModel, q):
     return length, pen
 
 
-def knee_force(lm: LegModel, p: Params, q, soft_tissue: bool = True):
+def knee_force(lm: LegModel, p: Params, q):
     """Generalised elastic force of the ligaments, condyle contacts and knee soft tissue on the 6 knee DOFs.
 
     The laws are those of ``physics.loads.limb_forces``, called here, not rewritten:
@@ -83,8 +83,6 @@ def knee_force(lm: LegModel, p: Params, q, soft_tissue: bool = True):
     Args:
       lm: the leg.  p: the parameters (ligament and condyle stiffness, toe strain).
       q: (6,) knee DOFs: translations x, y, z (m), valgus, flexion, axial rotation (rad).
-      soft_tissue: include :func:`knee_soft_tissue` (muscle, tendon and skin, ``constants.KNEE_SOFT_TISSUE_*``);
-        False for an isolated PMHS knee, which has no muscle tone (``rigs.components``).
     """
     lg = lm.ligaments
     rest = jnp.asarray(lg.rest_length)
@@ -93,17 +91,20 @@ def knee_force(lm: LegModel, p: Params, q, soft_tissue: bool = True):
     tension, _ = F.ligament_force(length, jnp.zeros_like(length), rest, stiffness, 0.0, p.lig_toe_strain, 0.0)
     normal = F.penalty_contact(pen, jnp.zeros_like(pen), p.condyle_stiffness, 0.0)
     (elastic,) = pullback((-tension, -normal))
-    return elastic + knee_soft_tissue(q, jnp.zeros_like(q)) if soft_tissue else elastic
+    return elastic + knee_soft_tissue(q, jnp.zeros_like(q), p.knee_muscle_tone)
 
 
 KNEE_SOFT_TISSUE_K = np.array([float(C.KNEE_SOFT_TISSUE_TRANS)] * 3 + [float(C.KNEE_SOFT_TISSUE_ROT)] * 3)
 KNEE_SOFT_TISSUE_K3 = np.array([0.0] * 3 + [float(C.KNEE_SOFT_TISSUE_ROT3)] * 3)
 
 
-def knee_soft_tissue(q, qd):
-    """Generalised force of the soft tissue crossing the knee: ``-(k q + k3 q^3) - c qd`` per DOF."""
+def knee_soft_tissue(q, qd, tone=1.0):
+    """Generalised force of the soft tissue crossing the knee: ``-tone (k q + k3 q^3) - c qd`` per DOF.
+
+    ``tone`` (``Params.knee_muscle_tone``) scales the restraint (muscle tone: 0 for a PMHS specimen); the small
+    damping ``c`` (numerical regularity) stays."""
     kd = np.array([float(C.KNEE_TRANS_DAMPING)] * 3 + [float(C.KNEE_ROT_DAMPING)] * 3)
-    return -(KNEE_SOFT_TISSUE_K * q + KNEE_SOFT_TISSUE_K3 * q**3) - kd * qd
+    return -tone * (KNEE_SOFT_TISSUE_K * q + KNEE_SOFT_TISSUE_K3 * q**3) - kd * qd
 
 
 SETTLE_DOFS = np.array([0, 1, 2, 3, 5])  # knee DOFs solved for; flexion stays at the straight pose

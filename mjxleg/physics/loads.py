@@ -176,7 +176,7 @@ def limb_forces(lm: LegModel, limb, p: Params, k: Kin, peak_prev, dtype, alpha=1
     # --- passive knee and ankle
     kq = qpos_addresses(lm, limb.knee_dof)
     dofs.append(limb.knee_dof)
-    gen.append(knee_soft_tissue(k.qpos[kq], k.qvel[limb.knee_dof]))
+    gen.append(knee_soft_tissue(k.qpos[kq], k.qvel[limb.knee_dof], p.knee_muscle_tone))
     if len(limb.ankle_dof):
         aq = qpos_addresses(lm, limb.ankle_dof)
         dofs.append(limb.ankle_dof)

@@ -200,7 +200,8 @@ def base_params(**overrides) -> P.Params:
     The concentrated body mass is ``butt_mass``; the hood edge is the BLE part with the thigh layer in
     series; the rig has no lower bumper stiffener (``NO_PART_CURVE``, parked at ``NO_PART_SETBACK``); the
     characteristics have no added viscous term (``BUNKETORP_FRONTEND_DAMPING``); the ligaments rupture at
-    seed 000's 20 % strain.  The bumper fields are those of rigid-high.
+    seed 000's 20 % strain; the knee has no muscle tone (``knee_muscle_tone`` 0: the legs are PMHS specimens).
+    The bumper fields are those of rigid-high.
     """
     rh = CONFIGURATIONS["rigid-high"]
     # the Bunketorp car is a front-end of its own: only the human entries of the parameter set apply
@@ -210,7 +211,8 @@ def base_params(**overrides) -> P.Params:
         bumper_height=rh.bumper_height, bumper_curve=bumper_leg_curve(rh.bumper_type), bumper_stiffness_scale=1.0,
         ble_height=rh.hood_edge_height, ble_setback=float(C.BUNKETORP_HOOD_EDGE_SETBACK),
         ble_curve=hood_edge_thigh_curve(), lbs_curve=no_part_curve(), lbs_setback=NO_PART_SETBACK,
-        frontend_damping=float(C.BUNKETORP_FRONTEND_DAMPING), lig_rupture_strain=float(C.BUNKETORP_LIG_RUPTURE_STRAIN))
+        frontend_damping=float(C.BUNKETORP_FRONTEND_DAMPING), lig_rupture_strain=float(C.BUNKETORP_LIG_RUPTURE_STRAIN),
+        knee_muscle_tone=0.0)
     return p.replace(**overrides) if overrides else p
 
 

@@ -18,7 +18,8 @@ be run; the study ``components`` runs the published ones and compares.
   4-point valgus bending, i.e. a pure moment about the valgus axis: the valgus angle is prescribed, flexion
   is held by the rig's pots, and the three translations and the axial rotation are free (solved for
   equilibrium at every angle).  The knee's soft-tissue restraint (muscle tone, an ASSUMPTION) is off by
-  default: a PMHS knee has none (``constants.KNEE_SOFT_TISSUE_*``).  The ligament dampers act at the test's
+  default (``muscle_tone=0``, ``Params.knee_muscle_tone``): a PMHS knee has none (``constants.KNEE_MUSCLE_TONE``).
+  The ligament dampers act at the test's
   angular rate along the equilibrium path (their moment is ``c omega sum (dl/dtheta)^2``).  The knee fails
   at the first ligament whose strain reaches ``lig_rupture_strain``.
 
@@ -186,7 +187,7 @@ KNEE_PATH_NEWTON = 8           # Newton steps per angle, warm-started from the p
 
 
 def knee_valgus_bending(lm: LegModel, p: Params, *, max_angle: float = math.radians(30.0), n: int = 301,
-                        rate: float = float(C.BOSE_VALGUS_RATE), soft_tissue: bool = False) -> dict:
+                        rate: float = float(C.BOSE_VALGUS_RATE), muscle_tone: float | None = 0.0) -> dict:
     """The knee in 4-point valgus bending to ``max_angle`` at ``rate``.
 
     The knee first settles under its ligaments' pretension (all DOFs but flexion free); the valgus angle then
@@ -202,17 +203,19 @@ def knee_valgus_bending(lm: LegModel, p: Params, *, max_angle: float = math.radi
     """
     check_range("max_angle", max_angle, 0.0, math.radians(60.0), "rad", low_open=True)
     check_range("rate", rate, 0.0, 1e3, "rad/s")
+    if muscle_tone is not None:   # a PMHS knee has none (0); None keeps p's knee_muscle_tone
+        p = p.replace(knee_muscle_tone=muscle_tone)
     rest = jnp.asarray(lm.ligaments.rest_length)
 
     def residual_at(q_held):
         def residual(xf):
             q = q_held.at[KNEE_FREE].set(xf)
-            return K.knee_force(lm, p, q, soft_tissue=soft_tissue)[KNEE_FREE]
+            return K.knee_force(lm, p, q)[KNEE_FREE]
         return residual
 
     def settle_residual(x):
         q = jnp.zeros(6, x.dtype).at[K.SETTLE_DOFS].set(x)
-        return K.knee_force(lm, p, q, soft_tissue=soft_tissue)[K.SETTLE_DOFS]
+        return K.knee_force(lm, p, q)[K.SETTLE_DOFS]
 
     x0 = K.newton_steps(settle_residual, jnp.zeros(len(K.SETTLE_DOFS)).at[2].set(K.SETTLE_START_Z))
     q0 = jnp.zeros(6).at[K.SETTLE_DOFS].set(x0)
@@ -222,7 +225,7 @@ def knee_valgus_bending(lm: LegModel, p: Params, *, max_angle: float = math.radi
         q_held = q_prev.at[3].set(q0[3] + d_angle)
         xf = K.newton_steps(residual_at(q_held), q_prev[KNEE_FREE], KNEE_PATH_NEWTON)
         q = q_held.at[KNEE_FREE].set(xf)
-        gen = K.knee_force(lm, p, q, soft_tissue=soft_tissue)
+        gen = K.knee_force(lm, p, q)
         length, _ = K.knee_lengths_and_penetrations(lm, q)
         return q, (q, -gen[3], length)
 

@@ -41,6 +41,7 @@ PARAM_COLUMNS = {
     "condyle_stiffness": ("condyle_stiffness_Npmm", 1e-3),
     "condyle_damping": ("condyle_damping_Nspm", 1.0),
     "bone_stiffness_scale": ("bone_stiffness_scale", 1.0),
+    "knee_muscle_tone": ("knee_muscle_tone", 1.0),
     "support_stiffness": ("support_stiffness_Npmm", 1e-3),
     "plate_free": ("plate_free", 1.0),
     "femur_fracture_force": ("femur_fracture_force_kN", 1e-3),
