@@ -177,6 +177,17 @@ def test_calibrate_function_recovers_a_known_optimum(lm, p):
     assert near.on_bound == ("bone_stiffness_scale",)
 
 
+def test_corridor_fraction_counts_points_inside_the_polygon():
+    """studies.components.corridor_fraction on a hand-made square corridor (inner = lower edge, outer = upper
+    edge): two of four points inside (exact)."""
+    from mjxleg.studies import components
+
+    c = pd.DataFrame([dict(mode="bending", curve=k, point=i, time_ms=t, force_kN=f)
+                      for k, pts in (("inner", [(0, 0), (10, 0)]), ("outer", [(0, 5), (10, 5)]))
+                      for i, (t, f) in enumerate(pts)])
+    assert components.corridor_fraction(c, "bending", [1, 5, 11, 5], [1, 4, 1, 6]) == 0.5
+
+
 def test_ivarsson_files_match_their_readme():
     setup = published.ivarsson2009_setup()
     assert len(setup) == 23 and set(setup["mode"]) == {"combined", "bending"}
@@ -205,6 +216,6 @@ def test_components_study_quick(tmp_path):
     pars = pd.read_csv(tmp_path / "parameters.csv")
     assert pars["value"].between(*components.FIT_BOUNDS).all()
     for f in ("curves_ivarsson2009.csv", "curves_knee_valgus.csv", "curves_bone_3pt.csv",
-              "ivarsson2009_force_time.png", "knee_valgus.png", "summary.csv"):
+              "ivarsson2009_force_time.png", "ivarsson2009_corridors.png", "knee_valgus.png", "summary.csv"):
         assert (tmp_path / f).is_file()
     assert int(summary["counted_rows"].iloc[0]) == 4

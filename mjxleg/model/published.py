@@ -120,3 +120,10 @@ def ivarsson2009_foam() -> pd.DataFrame:
 SEED004_MCL_RUPTURE_TIME = {FrontendName.SHAPE1.value: 0.020, FrontendName.SHAPE2.value: 0.0225}   # s
 SEED004_MCL_RUPTURE_SOURCE = ("seed 004 (Ma et al. 2020) Sec. 4.1: full-body MCL rupture at 20 ms (Shape 1), 22.5 ms "
                               "(Shape 2)")
+
+
+def ivarsson2009_corridors() -> pd.DataFrame:
+    """ARCGen response corridors of the Ivarsson 2009 male tests (``tests/data/make_ivarsson_corridors.py``):
+    columns mode (``bending``, ``combined``), curve (``average``, ``inner``, ``outer``), point, time_ms (from
+    contact onset), force_kN."""
+    return pd.read_csv(data.path("ivarsson2009_corridors.csv"), comment="#")

@@ -184,6 +184,19 @@ def iso_rating(ref_t, ref_f, t, f, start, end) -> dict:
             "iso_slope": float(r.slope_rating())}
 
 
+def corridor_fraction(corridors: pd.DataFrame, mode: str, t_ms, f_kn) -> float:
+    """Share of the points ``(t_ms, f_kn)`` (ours, from contact onset) inside the mode's ARCGen corridor, the polygon
+    of its inner curve and its outer curve reversed (``matplotlib.path``)."""
+    from matplotlib.path import Path as Polygon
+
+    c = corridors[corridors["mode"] == mode]
+    inner = c[c["curve"] == "inner"].sort_values("point")[["time_ms", "force_kN"]].to_numpy()
+    outer = c[c["curve"] == "outer"].sort_values("point")[["time_ms", "force_kN"]].to_numpy()
+    poly = Polygon(np.vstack([inner, outer[::-1]]))
+    pts = np.column_stack([t_ms, f_kn])
+    return float(np.mean(poly.contains_points(pts))) if len(pts) else math.nan
+
+
 def _row(test, metric, ours, unit, status, source, *, mean=math.nan, sd=math.nan, low=math.nan, high=math.nan,
          n=0, counted=False, note=""):
     if not math.isnan(mean) and not math.isnan(sd):
@@ -210,6 +223,10 @@ def ivarsson_rows(table: pd.DataFrame, fitted_tests) -> list[dict]:
         rows.append(_row(f"ivarsson2009_{mode}", "time_to_failure", d["ours_time_to_failure_ms"].mean(), "ms", status,
                          IVARSSON, mean=d["test_time_to_peak_ms"].mean(), sd=d["test_time_to_peak_ms"].std(), n=n,
                          counted=status == "predicted", note=note))
+        rows.append(_row(f"ivarsson2009_{mode}", "inside_corridor_fraction", d["inside_corridor"].mean(), "1", status,
+                         "ARCGen corridor (mean +/- 1 SD) of the tests' force vs time from contact onset "
+                         "(mjxleg/model/data/ivarsson2009_corridors.csv)", n=n,
+                         note="share of our force-time points, contact to our failure, inside the corridor"))
         for direction in ("PA", "AP"):
             dd = d[d["direction"] == direction]
             rows.append(_row(f"ivarsson2009_{mode}_{direction}", "iso18571_overall", dd["iso_overall"].mean(), "1",
@@ -298,6 +315,7 @@ def run(out_dir: Path, *, quick: bool = False) -> pd.DataFrame:
     beam, foam = R.bone_beam(lm, "femur"), pad()
     p0 = start_params()
     cases = ivarsson_cases()
+    corridors = published.ivarsson2009_corridors()
     if quick:   # one test of each mode
         cases = [c for c in cases if c["test"] in ("1_34", "1_05")]
     fit, fitted_tests = fit_bone_stiffness(cases, p0, beam, foam)
@@ -319,6 +337,8 @@ def run(out_dir: Path, *, quick: bool = False) -> pd.DataFrame:
                           ours_deflection_at_failure_mm=1e3 * float(o["failure_deflection"]),
                           **iso_rating(c["test_time"], c["test_force"], tt, ff, c["rating_start"], end)))
         keep = np.asarray(o["failed"]) == 0
+        table[-1]["inside_corridor"] = corridor_fraction(corridors, c["mode"], 1e3 * (tt[keep] - c["onset"]),
+                                                         ff[keep] / 1e3)
         curves.append(pd.DataFrame({"test": c["test"], "time_s": tt[keep], "force_ours_N": ff[keep],
                                     "force_test_N": np.interp(tt[keep], c["test_time"], c["test_force"],
                                                               right=np.nan)}))
@@ -345,6 +365,8 @@ def run(out_dir: Path, *, quick: bool = False) -> pd.DataFrame:
     params_table.to_csv(out_dir / "parameters.csv", index=False)
     (out_dir / f"{SET_NAME}.json").write_text(param_set_of(fit, fitted_tests, quick).to_json())
     _figures(out_dir, pd.concat(curves, ignore_index=True), ivar, knee_curves)
+    _corridor_figure(out_dir, pd.concat(curves, ignore_index=True), ivar, corridors,
+                     {c["test"]: c["onset"] for c in cases})
     counted = comp[comp["counted"]]
     summary = pd.DataFrame([dict(
         tests=comp["test"].nunique(), counted_rows=len(counted), inside=int(counted["inside"].astype(float).sum()),
@@ -362,6 +384,28 @@ def _print(comp: pd.DataFrame, summary: pd.DataFrame) -> None:
     s = summary.iloc[0]
     print(f"counted rows (predicted, with a published mean +/- 2 SD or range): {int(s['counted_rows'])}; "
           f"inside: {int(s['inside'])}  ({s['wall_s']:.0f} s)")
+
+
+def _corridor_figure(out_dir: Path, curves: pd.DataFrame, ivar: pd.DataFrame, corridors: pd.DataFrame,
+                     onset: dict) -> None:
+    plt = plots.pyplot()
+    fig, axs = plt.subplots(1, 2, figsize=(11.0, 4.2), sharey=True)
+    for ax, mode in zip(axs, ("bending", "combined")):
+        c = corridors[corridors["mode"] == mode]
+        for name, style in (("inner", "k:"), ("outer", "k:"), ("average", "k-")):
+            d = c[c["curve"] == name].sort_values("point")
+            ax.plot(d["time_ms"], d["force_kN"], style, lw=1.5 if name == "average" else 1.0,
+                    label="tests: ARCGen average and corridor" if name == "average" else None)
+        for i, tid in enumerate(ivar.loc[ivar["mode"] == mode, "test"]):
+            d = curves[curves["test"] == tid]
+            ax.plot(1e3 * (d["time_s"] - onset[tid]), d["force_ours_N"] / 1e3, "b-", lw=0.8, alpha=0.5,
+                    label="ours, each test" if i == 0 else None)
+        ax.set_title(f"Ivarsson 2009, {mode} ({'fitted' if mode == 'bending' else 'predicted'})")
+        ax.set_xlabel("time from contact (ms)")
+        ax.legend(fontsize=7)
+    axs[0].set_ylabel("impactor force (kN)")
+    fig.tight_layout()
+    plots.save(fig, out_dir / "ivarsson2009_corridors.png")
 
 
 def _figures(out_dir: Path, curves: pd.DataFrame, ivar: pd.DataFrame, knee: pd.DataFrame) -> None:
