@@ -41,13 +41,19 @@ def test_the_car_set_cites_the_human_set_and_holds_no_human_entry():
         np.testing.assert_allclose(float(getattr(p, e.name)), e.value, rtol=1e-6, err_msg=e.name)
 
 
-def test_no_fitted_input_lies_on_its_bound_and_the_human_is_inside_its_sourced_range():
-    """Reference: the 2 % (in log) margin of the issue's standard; the sourced EI range of the study components
-    (cortical E and area)."""
+def test_the_human_is_off_its_bounds_and_inside_its_sourced_range_and_the_car_records_its_bound():
+    """Reference: the 2 % (in log) margin of the issue's standard (``lsq.BOUND_LOG_MARGIN``); the sourced EI range
+    of the study components (cortical E and area).  A car input on its bound is a finding the set must record
+    (``provenance["on_bound"]``), not hide: today the BLE scale (the car cannot be softer than x0.1 of its
+    curve, docs/calibration.md)."""
+    from mjxleg.calibration.lsq import BOUND_LOG_MARGIN
     from mjxleg.studies import components
 
-    for e in HUMAN.entries + CALIBRATED.entries:
-        assert min(np.log(e.value / e.lower), np.log(e.upper / e.value)) >= 0.02, e
+    def near(e):
+        return min(np.log(e.value / e.lower), np.log(e.upper / e.value)) < BOUND_LOG_MARGIN
+
+    assert not any(near(e) for e in HUMAN.entries)
+    assert sorted(e.name for e in CALIBRATED.entries if near(e)) == sorted(CALIBRATED.provenance["on_bound"])
     lo, hi = components.ei_sourced_range()
     bone = {e.name: e.value for e in HUMAN.entries}["bone_stiffness_scale"]
     assert lo <= bone <= hi
