@@ -237,6 +237,13 @@ class FunctionFitResult:
 BOUND_LOG_MARGIN = 0.02   # a fitted value within 2 % (in log) of its bound counts as on the bound (issue standard)
 
 
+def on_bound(values: Mapping[str, float], bounds: Mapping[str, tuple]) -> tuple:
+    """The names of ``values`` that lie within ``BOUND_LOG_MARGIN`` (in log) of their ``bounds`` (low, high): a
+    fitted value there is a finding about the model, not a result."""
+    return tuple(n for n, v in values.items()
+                 if min(math.log(v / bounds[n][0]), math.log(bounds[n][1] / v)) < BOUND_LOG_MARGIN)
+
+
 def calibrate_function(residuals, params0: P.Params, *, free: Sequence[str], bounds: Mapping[str, tuple],
                        starts: Mapping[str, float] | None = None,
                        max_nfev: int = DEFAULT_MAX_NFEV) -> FunctionFitResult:
@@ -271,8 +278,7 @@ def calibrate_function(residuals, params0: P.Params, *, free: Sequence[str], bou
     sol = scipy.optimize.least_squares(f, np.log(s[0]), jac=lambda z: np.asarray(jac(jnp.asarray(z)), float),
                                        bounds=(lo, hi), method="trf", max_nfev=max_nfev, x_scale=1.0)
     values = {n: float(np.exp(sol.x[j])) for j, n in enumerate(free)}
-    on_bound = tuple(n for j, n in enumerate(free)
-                     if min(sol.x[j] - lo[j], hi[j] - sol.x[j]) < BOUND_LOG_MARGIN)
     return FunctionFitResult(values=values, bounds=b, start=start, params=params0.replace(**values),
-                             residuals=np.asarray(sol.fun), loss=float(np.mean(sol.fun ** 2)), on_bound=on_bound,
+                             residuals=np.asarray(sol.fun), loss=float(np.mean(sol.fun ** 2)),
+                             on_bound=on_bound(values, b),
                              n_evaluations=count[0], wall_s=time.perf_counter() - t0)

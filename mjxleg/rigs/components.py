@@ -213,12 +213,7 @@ def knee_valgus_bending(lm: LegModel, p: Params, *, max_angle: float = math.radi
             return K.knee_force(lm, p, q)[KNEE_FREE]
         return residual
 
-    def settle_residual(x):
-        q = jnp.zeros(6, x.dtype).at[K.SETTLE_DOFS].set(x)
-        return K.knee_force(lm, p, q)[K.SETTLE_DOFS]
-
-    x0 = K.newton_steps(settle_residual, jnp.zeros(len(K.SETTLE_DOFS)).at[2].set(K.SETTLE_START_Z))
-    q0 = jnp.zeros(6).at[K.SETTLE_DOFS].set(x0)
+    q0 = K.settle_knee(lm, p)   # the rollout's settled pose, at this knee's muscle tone
     angles = jnp.linspace(0.0, max_angle, n)
 
     def step(q_prev, d_angle):

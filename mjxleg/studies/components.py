@@ -77,12 +77,13 @@ def param_set_of(fit, fitted_tests, quick: bool) -> paramsets.ParamSet:
     there), with its provenance: reference, columns, loss, bounds, the tests kept out, the revision."""
     rev, dirty = store.git_revision()
     lo, hi = FIT_BOUNDS
+    src_lo, src_hi = ei_sourced_range()
     entry = paramsets.Entry(
         name="bone_stiffness_scale", value=round(fit.values["bone_stiffness_scale"], 6), unit="1", scope="human",
         start=fit.start["bone_stiffness_scale"], lower=lo, upper=hi,
         source=(f"fitted by mjxleg run components to the Ivarsson et al. 2009 pure-bending PMHS femur tests "
                 f"{', '.join(fitted_tests)} (impactor force-time, contact to peak); bounds x{lo:g}-x{hi:g} of "
-                f"FEMUR_EI, wider than the sourced x{ei_sourced_range()[0]:.2f}-x{ei_sourced_range()[1]:.2f} "
+                f"FEMUR_EI, wider than the sourced x{src_lo:.2f}-x{src_hi:.2f} "
                 f"(cortical E and area, parameters.csv), so that a fit on a bound shows"))
     prov = {
         "reference": f"{IVARSSON}: tests {', '.join(fitted_tests)} (mode bending)",
@@ -207,7 +208,7 @@ def _row(test, metric, ours, unit, status, source, *, mean=math.nan, sd=math.nan
                 source=source, note=note)
 
 
-def ivarsson_rows(table: pd.DataFrame, fitted_tests) -> list[dict]:
+def ivarsson_rows(table: pd.DataFrame) -> list[dict]:
     rows = []
     for mode, status in (("bending", "fitted"), ("combined", "predicted")):
         d = table[table["mode"] == mode]
@@ -343,7 +344,7 @@ def run(out_dir: Path, *, quick: bool = False) -> pd.DataFrame:
                                     "force_test_N": np.interp(tt[keep], c["test_time"], c["test_force"],
                                                               right=np.nan)}))
     ivar = pd.DataFrame(table)
-    rows = ivarsson_rows(ivar, fitted_tests)
+    rows = ivarsson_rows(ivar)
     bone_rows, bone_curves = run_bone_3pt(p, lm)
     knee_rows, knee_curves = run_knee(p)
     comp = pd.DataFrame(rows + bone_rows + knee_rows)

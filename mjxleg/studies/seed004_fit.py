@@ -48,7 +48,7 @@ import pandas as pd
 
 from mjxleg import constants as C
 from mjxleg import rollout
-from mjxleg.calibration.lsq import BOUND_LOG_MARGIN, calibrate_batched
+from mjxleg.calibration.lsq import calibrate_batched, on_bound
 from mjxleg.constants import AnthropometryName, FrontendName
 from mjxleg.model import data, paramsets, published
 from mjxleg.model import params as P
@@ -142,13 +142,6 @@ def fit(table: pd.DataFrame | None = None, *, quick: bool = False, verbose: bool
                              verbose=verbose)
 
 
-def on_bound(r) -> list:
-    """The free names whose fitted value lies within ``lsq.BOUND_LOG_MARGIN`` (2 %, in log) of a bound: findings
-    about the model, recorded with the set."""
-    return [n for n in FREE if min(np.log(r.values[n] / BOUNDS[n][0]), np.log(BOUNDS[n][1] / r.values[n]))
-            < BOUND_LOG_MARGIN]
-
-
 def _table_digest() -> str:
     path = data.path("seed004_tables_A1_A2.csv")
     return hashlib.sha256(path.read_bytes()).hexdigest()
@@ -182,7 +175,7 @@ def param_set_of(r, quick: bool) -> paramsets.ParamSet:
         "final_losses": [float(v) for v in r.final_losses],
         "max_nfev_per_start": 2 if quick else MAX_NFEV,
         "final_loss": float(r.loss),
-        "on_bound": on_bound(r),
+        "on_bound": list(on_bound(r.values, BOUNDS)),
         "mean_relerr": float(r.mean_relerr),
         "n_evaluations": int(r.n_evaluations),
         "n_simulations": int(r.n_simulations),
@@ -249,9 +242,10 @@ def run(out_dir: Path, *, quick: bool = False) -> pd.DataFrame:
     fitdf = pd.DataFrame(fit_rows)
     fitdf.to_csv(out_dir / "fit.csv", index=False)
     defaults = P.default_params("shape1", paramsets.ASSUMED)
+    at_bound = on_bound(r.values, BOUNDS)
     pd.DataFrame([{"name": n, "unit": UNITS[n], "start": float(getattr(defaults, n)), "fitted": r.values[n],
                    "lower": BOUNDS[n][0], "upper": BOUNDS[n][1], "scope": SCOPES[n],
-                   "at_bound": n in on_bound(r),
+                   "at_bound": n in at_bound,
                    "source": BOUND_REASONS[n]} for n in FREE]).to_csv(out_dir / "parameters.csv", index=False)
 
     # predictions: the isolated limb, 0-7 kg, every shape (rupture on at 25 %, as the fit)
