@@ -174,7 +174,7 @@ def test_good_config(tmp_path, capsys):
     assert cfg.name == "test" and cfg.method == "grid" and cfg.chunk_size == 4
     assert cfg.n_variants == 6 and cfg.n_chunks == 2
     assert cfg.scenario == mjxleg.Scenario(anthropometry="us50m", frontend="shape1", duration=0.005,
-                                           record=("part_force", "knee_shear"), record_every=5)
+                                           record=("part_force", "knee_shear"), record_every=5, batch_size=4)
     expect = pd.DataFrame({"butt_mass": np.repeat([0.0, 2.0, 4.0], 2), "bumper_height": np.tile([0.45, 0.50], 3)})
     pd.testing.assert_frame_equal(cfg.plan, expect)       # full factorial, the last axis fastest
     assert float(cfg.base_params().lig_stiffness_scale) == 1.0
@@ -186,7 +186,7 @@ def test_good_config(tmp_path, capsys):
 def test_linspace_axis_and_defaults():
     cfg = cfglib.parse_config("[grid]\nspeed = {start = 8.0, stop = 12.0, num = 5}\n")
     np.testing.assert_allclose(cfg.plan["speed"], np.linspace(8, 12, 5))
-    assert cfg.scenario == mjxleg.Scenario() and cfg.chunk_size == cfglib.DEFAULT_CHUNK
+    assert cfg.scenario == mjxleg.Scenario(batch_size=cfglib.DEFAULT_CHUNK) and cfg.chunk_size == cfglib.DEFAULT_CHUNK
 
 
 SAMPLED = """\

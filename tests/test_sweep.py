@@ -1,8 +1,9 @@
-"""``sweep`` against a Python loop over ``simulate``; no recompilation between chunks.
+"""``sweep`` against a Python loop over ``simulate``; no recompilation between chunks, nor between ``simulate``
+and ``sweep`` on one Scenario.
 
-The sweep runs batches of 32 on the fenced, batched path (``loop.run_batch``: per-body barriers, one
-Cholesky solve per variant); ``simulate`` runs a batch of one unbatched (``loop.run_one``), so the first
-test also checks the two paths against each other."""
+The sweep runs chunks of 32 as blocks of the scenario's ``batch_size`` (32 by default) on the fenced, batched path
+(``loop.run_batch``: per-body barriers, one Cholesky solve per variant); ``simulate`` runs its variant as a
+block of the same program, so the rows must agree to float32 rounding of the same program."""
 
 import numpy as np
 import pandas as pd
@@ -38,7 +39,9 @@ def test_sweep_equals_loop_and_does_not_recompile(short_scenario, grid, programs
     cols = [c for c in df.columns if c.endswith(("_Nm", "_mm", "_kN", "_g", "_deg", "_pct"))]
     # every 4th row of both chunks through the unbatched simulate() (against the sweep's fenced, batched program)
     rows = np.arange(0, len(grid), LOOP_EVERY)
-    loop = pd.DataFrame([mjxleg.simulate(sc, grid.iloc[i].to_dict()).row for i in rows])
+    with programs() as n:   # simulate after a sweep (chunks of 32) on the same Scenario: its program, nothing new
+        loop = pd.DataFrame([mjxleg.simulate(sc, grid.iloc[i].to_dict()).row for i in rows])
+    assert (n.programs, n.executables) == (0, 0), "simulate after sweep obtained a program"
     for col in cols:
         np.testing.assert_allclose(df[col].to_numpy()[rows], loop[col].to_numpy(dtype=float), rtol=RTOL,
                                    atol=ATOL, err_msg=col)
@@ -47,6 +50,23 @@ def test_sweep_equals_loop_and_does_not_recompile(short_scenario, grid, programs
     with programs() as n:
         mjxleg.sweep(sc, grid.iloc[:5].assign(butt_mass=1.5), chunk_size=32, progress=False)
     assert (n.programs, n.executables) == (0, 0)
+
+
+def test_simulate_then_sweeps_of_any_chunk_size_share_one_program(short_scenario, grid, programs):
+    """Issue 35: one compiled program per Scenario.  ``simulate`` first, then sweeps of 5 and of 20 variants in
+    chunks of 3 and of 40 (below and above the batch size): one program and one executable in all."""
+    sc = short_scenario.batched(8)   # a Scenario of its own: nothing of it is compiled yet in this process
+    with programs() as n:
+        r = mjxleg.simulate(sc, butt_mass=2.0)
+    assert (n.programs, n.executables) == (1, 1)
+    with programs() as n:
+        a = mjxleg.sweep(sc, grid.iloc[:5], chunk_size=3, progress=False)
+        b = mjxleg.sweep(sc, grid.iloc[:20], chunk_size=40, progress=False)
+        again = mjxleg.simulate(sc, butt_mass=2.0)
+    assert (n.programs, n.executables) == (0, 0), "a sweep or simulate after simulate obtained a program"
+    assert len(a) == 5 and len(b) == 20 and (b["status"] == "ok").all()
+    pd.testing.assert_frame_equal(a, b.iloc[:5])          # chunks of 3 and of 40, the same blocks: the same rows
+    assert r.row.equals(again.row)
 
 
 def test_the_recompile_guard_sees_a_program_from_the_cache(short_scenario, grid, programs, monkeypatch):

@@ -29,7 +29,11 @@ CHOICES: Mapping[str, type[C.Choice]] = MappingProxyType({
     "engine": Engine,
 })
 FLAGS = ("ankle_locked",)           # the boolean fields
-RUN_FIELDS = ("record", "record_every")   # what is recorded: a study configuration's [run], not its [scenario]
+# what is recorded and how many variants one compiled call runs: a study configuration's [run], not its [scenario]
+RUN_FIELDS = ("record", "record_every", "batch_size")
+DEFAULT_BATCH_SIZE = 32             # variants per compiled call (definition: a warm simulate, one padded block,
+                                    # takes ~0.3 s here at about the throughput of 64; docs/performance.md)
+MAX_BATCH_SIZE = 65536              # definition: a compiled batch beyond this is a configuration error
 SETUPS = Setup.values()
 ENGINES = Engine.values()
 FRACTURE_CRITERIA = Fracture.values()
@@ -129,6 +133,10 @@ class Scenario:
         dynamics unrolled over the static kinematic tree, faster than MJX's step on CPU: docs/performance.md)
         or ``"mjx"`` (MJX's own ``fwd_position`` ...
         ``euler``).  Both give the same physics to float rounding (tests/test_dynamics.py).
+      batch_size: variants per compiled call, the one batched program of this scenario: ``simulate`` runs its
+        variant as a block of this size (padded), ``sweep`` runs each chunk as blocks of it, so the two share one
+        compile whatever ``chunk_size`` a sweep is given (docs/performance.md).  A study configuration sets it from
+        ``[run] chunk_size``.
       param_set: the named parameter set whose values the default ``Params`` of this scenario take
         (``mjxleg.model.paramsets``): ``"seed004_fullbody"`` (default, fitted to seed 004's full-body
         columns) or ``"assumed"`` (every value from ``constants``, no fit).
@@ -147,6 +155,7 @@ class Scenario:
     fracture: str = Fracture.NONE
     engine: str = Engine.TREE
     param_set: str = paramsets.DEFAULT
+    batch_size: int = DEFAULT_BATCH_SIZE
 
     def __post_init__(self):
         # a member is stored as its plain string: repr, hash, asdict and the cache keys are the strings'
@@ -170,6 +179,13 @@ class Scenario:
                                  f"not {self.setup!r}")
         if not (isinstance(self.record_every, int) and 1 <= self.record_every <= self.nstep):
             raise ParamError(f"record_every must be an integer in [1, {self.nstep}], got {self.record_every!r}")
+        if not (isinstance(self.batch_size, int) and not isinstance(self.batch_size, bool)
+                and 1 <= self.batch_size <= MAX_BATCH_SIZE):
+            raise ParamError(f"batch_size must be an integer in [1, {MAX_BATCH_SIZE}], got {self.batch_size!r}")
+
+    def batched(self, batch_size: int) -> "Scenario":
+        """This scenario with ``batch_size`` variants per compiled call (a new program)."""
+        return dataclasses.replace(self, batch_size=batch_size)
 
     @property
     def nstep(self) -> int:

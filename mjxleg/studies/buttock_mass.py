@@ -115,17 +115,17 @@ def run(out_dir: Path, *, quick: bool = False, chunk_size: int = 16, steps: int 
 
     # 1. full-body references, all shapes in one batch
     t0 = time.perf_counter()
-    full = runner.sweep(sc["full"], pd.DataFrame([shape_params(s) for s in shapes]), chunk_size=len(shapes),
+    full = runner.sweep(sc["full"].batched(len(shapes)), pd.DataFrame([shape_params(s) for s in shapes]),
                      out_dir=out_dir / "full_body", progress=False)
     full.insert(0, "shape", _shape_of(full, shapes))
     full.to_csv(out_dir / "full_body.csv", index=False)
     print(f"full body: {len(shapes)} shapes in {time.perf_counter() - t0:.0f} s")
-    kin = runner.sweep(sc["kinematics"], pd.DataFrame([shape_params(s) for s in shapes]), chunk_size=len(shapes),
+    kin = runner.sweep(sc["kinematics"].batched(len(shapes)), pd.DataFrame([shape_params(s) for s in shapes]),
                     out_dir=out_dir / "full_body_kinematics", progress=False)
 
     # 2. the isolated limb, every shape x mass in one sweep
     t0 = time.perf_counter()
-    iso = runner.sweep(sc["isolated"], _grid(shapes, masses), chunk_size=min(chunk_size, len(shapes) * len(masses)),
+    iso = runner.sweep(sc["isolated"].batched(min(chunk_size, len(shapes) * len(masses))), _grid(shapes, masses),
                     out_dir=out_dir / "isolated", progress=False)
     grid_wall = _grid_wall(out_dir / "isolated", time.perf_counter() - t0)
     iso.insert(0, "shape", _shape_of(iso, shapes))
@@ -158,7 +158,7 @@ def run(out_dir: Path, *, quick: bool = False, chunk_size: int = 16, steps: int 
     cal = pd.DataFrame(cal_rows)
     at_fit = pd.DataFrame([{"butt_mass": float(row.gradient_optimal_kg), **shape_params(row.shape)}
                            for row in cal.itertuples()])
-    rerun = runner.sweep(sc["isolated"], at_fit, chunk_size=max(len(shapes), 2), progress=False)
+    rerun = runner.sweep(sc["isolated"].batched(max(len(shapes), 2)), at_fit, progress=False)
     rerun.insert(0, "shape", list(cal["shape"]))
     for i, s in enumerate(shapes):
         ref = full.loc[full["shape"] == s, METRICS].iloc[0]

@@ -278,7 +278,7 @@ def run(out_dir: Path, *, quick: bool = False, chunk_size: int = 10) -> pd.DataF
     for side in sides:
         sc = kajzer.scenario(side, duration=duration, record=RECORD)
         d = out_dir / f"sweep_{side}_seed002"
-        df = runner.sweep(sc, _grid(cs, eps0, ks), base=kajzer.base_params(), chunk_size=chunk_size, out_dir=d)
+        df = runner.sweep(sc.batched(chunk_size), _grid(cs, eps0, ks), base=kajzer.base_params(), out_dir=d)
         sweeps[side] = df
         hists[(side, "seed002")] = _histories(d)
         frames.append(_summarise(df, cs, hists[(side, "seed002")], side, "seed002"))
@@ -303,7 +303,7 @@ def run(out_dir: Path, *, quick: bool = False, chunk_size: int = 10) -> pd.DataF
             for s in sides:
                 sc = kajzer.scenario(s, duration=duration, record=RECORD)
                 d = out_dir / f"sweep_{s}_fitted"
-                df = runner.sweep(sc, _grid(cs, eps, ks), base=kajzer.base_params(), chunk_size=chunk_size, out_dir=d)
+                df = runner.sweep(sc.batched(chunk_size), _grid(cs, eps, ks), base=kajzer.base_params(), out_dir=d)
                 hists[(s, "fitted")] = _histories(d)
                 summary = pd.concat([summary, _summarise(df, cs, hists[(s, "fitted")], s, "fitted")],
                                     ignore_index=True)

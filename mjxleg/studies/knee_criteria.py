@@ -144,7 +144,7 @@ def _dynamic(kg: G.KneeGeometry, out_dir: Path, eps: float, chunk_size: int) -> 
     for side in SIDES:
         sc = kajzer.scenario(side, duration=DURATION_S, record=RECORD, record_every=1, anthropometry=ANTHROPOMETRY)
         d = out_dir / f"sweep_{side}"
-        df = runner.sweep(sc, grid, base=kajzer.base_params(), chunk_size=chunk_size, out_dir=d, progress=False)
+        df = runner.sweep(sc.batched(chunk_size), grid, base=kajzer.base_params(), out_dir=d, progress=False)
         lm = sc.model()
         q_knee = np.array([lm.mj.jnt_qposadr[lm.mj.dof_jntid[i]] for i in lm.knee_dof])
         hist = results.load_histories(d)

@@ -46,7 +46,7 @@ def render_plan(quick: bool = False):
 def run(out_dir: Path, *, quick: bool = False, chunk_size: int = 8) -> pd.DataFrame:
     # the figure worker starts now and imports matplotlib on the other core while the sweep runs
     with FigureWorker() as worker:
-        df = runner.sweep(scenario(quick), {"butt_mass": masses(quick)}, chunk_size=chunk_size if not quick else 2)
+        df = runner.sweep(scenario(quick).batched(chunk_size if not quick else 2), {"butt_mass": masses(quick)})
         ref = published.seed004_tables()
         ref = ref[(ref["shape"] == "shape1") & (ref["model"] == "isolated")].set_index("butt_mass_kg")
         worker.draw("ours_vs_reference", **_figure(df, ref, out_dir / "quickstart.png"))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Iterator, Mapping
 
+import jax
 import numpy as np
 import pandas as pd
 
@@ -69,19 +70,40 @@ def grid_to_params(scenario: Scenario, grid, base: P.Params | None = None) -> tu
 # ----------------------------------------------------------------------------------------------
 # One chunk: the unit of work, in-process or as a dask task
 # ----------------------------------------------------------------------------------------------
+def run_blocks(scenario: Scenario, batch: P.Params):
+    """The rollout of a batch of any size as blocks of ``scenario.batch_size`` variants, the scenario's one batched
+    program (``rollout.compiled_rollout``): the batch is padded to whole blocks by repeating its last row, and the
+    padding is cut from the results.
+
+    Returns:
+      (metrics dict of (n,) arrays, records dict of (n, nrec, ...) arrays), ``n`` the batch's size.
+    """
+    batch = results.to_host(batch)   # host arrays: the blocks are cut without a device program
+    n = int(np.shape(batch.butt_mass)[0])
+    size = scenario.batch_size
+    fn = rollout.compiled_rollout(scenario)
+    outs = []
+    for lo in range(0, n, size):
+        idx = np.arange(lo, lo + size).clip(max=n - 1)
+        block = jax.tree_util.tree_map(lambda x: x[idx], batch)   # noqa: B023 - used at once
+        outs.append(results.to_host(fn(block)))
+    metrics, recs = jax.tree_util.tree_map(lambda *xs: np.concatenate(xs, axis=0)[:n], *outs)
+    return metrics, recs
+
+
 def run_chunk(scenario: Scenario, columns: Mapping[str, np.ndarray], base: P.Params, chunk_size: int,
               start: int) -> tuple[pd.DataFrame, pd.DataFrame | None]:
-    """Simulate variants ``start .. start + m - 1`` of a plan in one compiled call.
+    """Simulate variants ``start .. start + m - 1`` of a plan, as blocks of the scenario's one compiled program.
 
-    The chunk is padded to ``chunk_size`` by repeating its last row, so every chunk of a sweep
-    has the same shape and reuses the same compiled rollout (``rollout.compiled_rollout`` is
-    cached per process and Scenario: a dask worker compiles once).
+    The chunk runs through :func:`run_blocks` (blocks of ``scenario.batch_size`` variants, the last padded), so
+    every chunk of a sweep, whatever its ``chunk_size``, and ``simulate`` on the same Scenario reuse one compiled
+    rollout (``rollout.compiled_rollout`` is cached per process and Scenario: a dask worker compiles once).
 
     Args:
       scenario: the static structure.
       columns: the chunk's plan, name -> (m,) SI values, ``m <= chunk_size``.
       base: the Params every row starts from (unbatched).
-      chunk_size: the compiled batch size.
+      chunk_size: the sweep's variants per chunk (the unit of resumption).
       start: the variant number of the first row.
 
     Returns:
@@ -91,12 +113,10 @@ def run_chunk(scenario: Scenario, columns: Mapping[str, np.ndarray], base: P.Par
     m = len(next(iter(columns.values())))
     if not 1 <= m <= chunk_size:
         raise ParamError(f"a chunk has {m} rows; allowed 1 to chunk_size = {chunk_size}")
-    idx = np.arange(chunk_size).clip(max=m - 1)
-    padded = {k: np.asarray(v)[idx] for k, v in columns.items()}
-    batch, _ = grid_to_params(scenario, padded, base)
-    metrics, recs = rollout.compiled_rollout(scenario)(batch)
+    batch, _ = grid_to_params(scenario, {k: np.asarray(v) for k, v in columns.items()}, base)
+    metrics, recs = run_blocks(scenario, batch)
     variants = np.arange(start, start + m, dtype=np.int64)
-    df = results.rows(batch, metrics).iloc[:m].copy()
+    df = results.rows(batch, metrics, results.defaults_of(P.default_params(scenario.frontend, scenario.param_set)))
     df.insert(0, "variant", variants)
     hist = results.history_rows(recs, variants) if scenario.record else None
     return df, hist

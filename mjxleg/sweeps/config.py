@@ -39,7 +39,7 @@ Schema (every table is optional except the plan: exactly one of ``[grid]`` or ``
     lig_stiffness_scale = 1.2
 
     [run]
-    chunk_size = 64                        # variants per compiled call
+    chunk_size = 64                        # variants per chunk and per compiled call (Scenario.batch_size)
     record = ["part_force", "knee_shear"]  # time histories to save (Scenario CHANNELS)
     record_every = 10                      # steps between records
 
@@ -65,7 +65,7 @@ from mjxleg.errors import ParamError, allowed_range
 from mjxleg.model import params as P
 from mjxleg.model import scenario as S
 
-DEFAULT_CHUNK = 64
+DEFAULT_CHUNK = 64   # [run] chunk_size when absent: variants per chunk and per compiled call (Scenario.batch_size)
 TOP_KEYS = ("name", "description", "scenario", "grid", "sampling", "base", "run")
 
 
@@ -415,7 +415,7 @@ class _Validator:
             else DEFAULT_CHUNK
         record = self.record(run_t)
         try:
-            scenario = S.Scenario(**sc_kw, record=record, record_every=1)
+            scenario = S.Scenario(**sc_kw, record=record, record_every=1, batch_size=chunk)
         except ParamError as e:
             raise self.err(str(e), ("scenario",)) from None
         if "record_every" in run_t:

@@ -23,20 +23,21 @@ from mjxleg.sweeps.store import SweepDir, plan_fingerprint
 def _status_key(s: str) -> str:
     return s.split(":")[0]
 
-DEFAULT_CHUNK = config_lib.DEFAULT_CHUNK
 
 
-def sweep(scenario: Scenario | None, grid, *, chunk_size: int = DEFAULT_CHUNK, base: P.Params | None = None,
+def sweep(scenario: Scenario | None, grid, *, chunk_size: int | None = None, base: P.Params | None = None,
           out_dir: str | Path | None = None, progress: bool = True, client=None, collect: bool = True,
           config: dict | None = None) -> pd.DataFrame | None:
-    """Run one variant per grid row, in fixed-size chunks of one compiled call each.
+    """Run one variant per grid row, in chunks, each run as blocks of the scenario's one compiled program.
 
     Args:
       scenario: static structure (default ``Scenario()``).  Its ``record`` channels are saved as
         time histories when ``out_dir`` is given.
       grid: DataFrame or dict of equal-length arrays; columns are ``Params`` field names (SI).
-      chunk_size: variants per compiled call.  The last chunk is padded, so every chunk has
-        the same shape and nothing recompiles between chunks.
+      chunk_size: variants per chunk, the unit that is stored and resumed (default the scenario's
+        ``batch_size``).  Each chunk runs as blocks of ``scenario.batch_size`` variants, the last one padded
+        (``chunks.run_blocks``), so no chunk size recompiles, and ``simulate`` on the same Scenario reuses the
+        same program.
       base: the Params every row starts from (default: the scenario's defaults).
       out_dir: if given, the sweep is persisted and resumable:
 
@@ -66,6 +67,7 @@ def sweep(scenario: Scenario | None, grid, *, chunk_size: int = DEFAULT_CHUNK, b
         ``ConfigError`` if ``out_dir`` holds another sweep.
     """
     scenario = scenario or Scenario()
+    chunk_size = scenario.batch_size if chunk_size is None else chunk_size
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
         raise ParamError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
     cols = grid_columns(grid)

@@ -5,13 +5,11 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, Mapping
 
-import numpy as np
 import pandas as pd
 
-from mjxleg import rollout
 from mjxleg.model import params as P
 from mjxleg.model.scenario import Scenario
-from mjxleg.sweeps import results
+from mjxleg.sweeps import chunks, results
 
 
 @dataclasses.dataclass
@@ -60,10 +58,9 @@ def simulate(scenario: Scenario | None = None, params=None, **overrides) -> SimR
     """
     scenario = scenario or Scenario()
     p = params_from(scenario, params, overrides)
-    fn = rollout.compiled_rollout(scenario)
     batch = P.broadcast(p, 1)
-    metrics, recs = fn(batch)
-    df = results.rows(batch, metrics)
-    m = {k: float(np.asarray(v)[0]) for k, v in results.to_host(metrics).items()}
-    r = {k: np.asarray(v)[0] for k, v in results.to_host(recs).items()}
+    metrics, recs = chunks.run_blocks(scenario, batch)   # a block of the scenario's batched program: one compile
+    df = results.rows(batch, metrics, results.defaults_of(P.default_params(scenario.frontend, scenario.param_set)))
+    m = {k: float(v[0]) for k, v in metrics.items()}
+    r = {k: v[0] for k, v in recs.items()}
     return SimResult(m, r, df.iloc[0])
