@@ -152,3 +152,16 @@ def test_worker_peak_memory_is_its_own_not_its_parents():
     assert out.returncode == 0, out.stderr[-2000:]
     own, inherited = map(float, out.stdout.split())
     assert own < 800.0, (own, inherited)   # ru_maxrss here reads ~1200 MB: the parent's, as the first bench did
+
+
+def test_the_cold_readme_probe_runs_the_readme_as_it_stands(tmp_path):
+    """``probes.readme_example`` is the README's first python block, unchanged (reference: the README's text); a
+    README without one is an error, not an empty timing."""
+    from mjxleg.bench import probes
+
+    code = probes.readme_example()
+    assert code in probes.README.read_text() and "mjxleg.simulate(" in code and "mjxleg.sweep(" in code
+    bare = tmp_path / "README.md"
+    bare.write_text("# no example\n")
+    with pytest.raises(ValueError, match="python block"):
+        probes.readme_example(bare)

@@ -33,6 +33,8 @@ timestep, buttock mass cycling 0-7 kg over the variants) and written to ``DIR/be
   from sensors, ``native.native_metrics``);
 - ``calib_step_s`` and ``calib_compile_s``: one step of the seed-004 full-body fit and the compile
   before it, in a fresh process with empty caches (``probes.calibration_step``), with ``calib_batch``;
+- ``cold_readme_example_s``: a fresh interpreter with empty caches runs the README's Python example end to end
+  (``probes.cold_readme_example``): what a newcomer waits.
 - ``cold_simulate_s``: ``mjxleg.simulate`` on a new Scenario in a fresh process with empty caches, and
   ``recompile_on_new_batch_size``: whether a second sweep of another number of variants on it obtained
   a new program (``probes.cold_simulate``).
@@ -74,6 +76,7 @@ from mjxleg.bench.native import native_accuracy, native_metrics, native_models, 
 from mjxleg.bench.probes import (
     accuracy,
     calibration_step,
+    cold_readme_example,
     cold_simulate,
     gradients,
     profile,
@@ -85,7 +88,8 @@ from mjxleg.bench.workers import first_run_workers, forward_in_process, forward_
 
 __all__ = ["ACCURACY_TOL", "CHUNK", "FINE_TIMESTEP", "GRAD_BATCH", "GROWTH", "MASSES", "NATIVE_TIMESTEPS",
            "OUR_TIMESTEPS", "PAIRS", "REPEATS", "RSS_VARIANTS", "SIZES", "accuracy", "calibration_step",
-           "cold_simulate", "first_run_workers", "forward_in_process", "forward_workers", "gradients",
+           "cold_readme_example", "cold_simulate", "first_run_workers", "forward_in_process", "forward_workers",
+           "gradients",
            "max_relerr", "native_accuracy", "native_metrics", "native_models", "native_run", "peak_rss_mb",
            "plot", "print_table", "profile", "run", "scenario", "startup", "study_metrics", "variant_params",
            "versions"]
@@ -188,6 +192,8 @@ def run(out_dir: str | Path, *, sizes=SIZES, growth=GROWTH, growth_max: int = ma
     log("start-up: mjxleg run quickstart, cold and warm; mjxleg.simulate cold, then two sweeps")
     res.update(startup(out))
     res.update(cold_simulate())
+    log("the README's Python example, fresh process, empty caches")
+    res.update(cold_readme_example())
     log("profile")
     res["profile"] = profile(sc, n=1024 if not quick else 8, steps=50 if not quick else 5)
     res["bench_wall_s"] = time.perf_counter() - t_all
@@ -245,7 +251,8 @@ def print_table(res: dict) -> None:
             (f"  max rel. err against native's {FINE_TIMESTEP:g} s run", res.get("native_max_relerr_vs_fine")),
             ("calibration step (seed-004 full body), s", res.get("calib_step_s")),
             ("  its compile, empty caches, s", res.get("calib_compile_s")),
-            ("mjxleg.simulate, new Scenario, empty caches, s", res.get("cold_simulate_s"))]
+            ("mjxleg.simulate, new Scenario, empty caches, s", res.get("cold_simulate_s")),
+            ("README's Python example, fresh process, empty caches, s", res.get("cold_readme_example_s"))]
     print(f"mjxleg bench on {res.get('device_kind')} ({res.get('cores')} cores), {res.get('nstep')} steps per sim")
     for name, v in rows:
         print(f"  {name:44s} {'-' if v is None else format(v, '.4g')}")

@@ -158,7 +158,7 @@ def _metrics_probe(spec: dict) -> dict:
     chunk = int(spec.pop("chunk_size", 8))
     sc = quickstart.scenario()
     sc = dataclasses.replace(sc, **{k: v for k, v in spec.items() if v is not None})
-    df = runner.sweep(sc, {"butt_mass": quickstart.masses()}, chunk_size=chunk, progress=False)
+    df = runner.sweep(sc.batched(chunk), {"butt_mass": quickstart.masses()}, progress=False)
     return {c: df[c].tolist() for c in published.SEED004_METRICS}
 
 
@@ -220,10 +220,47 @@ def _calibration_probe(spec: dict) -> dict:
 
 def cold_simulate() -> dict:
     """A new user's first calls, in a fresh process with empty caches: ``mjxleg.simulate`` on a new Scenario
-    (``cold_simulate_s``), then sweeps of 8 and of 20 variants on it; ``recompile_on_new_batch_size``: the
-    second sweep obtained a program or an executable (traced, compiled or loaded from a cache)."""
+    (``cold_simulate_s``), then sweeps of 8 and of 20 variants on it (``sweep_N_programs``/``_executables``: what
+    each obtained, traced, compiled or loaded from a cache; 0 when they share simulate's program), then
+    ``simulate`` again (``warm_simulate_s``, the median of ``REPEATS``; ``simulate_after_sweep_*``).
+    ``recompile_on_new_batch_size``: the second sweep obtained a program or an executable."""
     with tempfile.TemporaryDirectory() as cache:
         return _probe("cold", {}, env={"MJXLEG_CACHE_DIR": cache})
+
+
+README = Path(__file__).resolve().parents[2] / "README.md"   # the checkout's README (absent in a wheel install)
+
+
+def readme_example(readme: Path = README) -> str:
+    """The README's Python example: its first fenced ``python`` block, as it stands.
+
+    Raises:
+      FileNotFoundError: no README beside the package (an installed wheel); ValueError: it has no python block.
+    """
+    text = readme.read_text()
+    start = text.find("```python\n")
+    if start < 0:
+        raise ValueError(f"{readme} has no ```python block")
+    start += len("```python\n")
+    return text[start:text.index("```", start)]
+
+
+def cold_readme_example(readme: Path = README) -> dict:
+    """What a newcomer waits: a fresh interpreter with empty caches runs the README's Python example end to end, in
+    an empty working folder (``cold_readme_example_s``, the wall time of the whole process, its start and imports
+    included).  ``None`` where the README is not beside the package."""
+    try:
+        code = readme_example(readme)
+    except FileNotFoundError:
+        return dict(cold_readme_example_s=None)
+    with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as work:
+        t = time.perf_counter()
+        p = subprocess.run([sys.executable, "-c", code], cwd=work, capture_output=True, text=True,
+                           env=dict(os.environ, MJXLEG_CACHE_DIR=cache))
+        wall = time.perf_counter() - t
+    if p.returncode != 0:
+        raise RuntimeError(f"the README's Python example failed:\n{p.stderr[-3000:]}")
+    return dict(cold_readme_example_s=wall)
 
 
 def _cold_probe(spec: dict) -> dict:
@@ -252,6 +289,12 @@ def _cold_probe(spec: dict) -> dict:
         out[f"sweep_{n}_programs"] = tracecache.STATS["traced"] + tracecache.STATS["loaded"] - before
         out[f"sweep_{n}_executables"] = len(compiles) - nc
     out["recompile_on_new_batch_size"] = bool(out["sweep_20_programs"] or out["sweep_20_executables"])
+    before, nc = tracecache.STATS["traced"] + tracecache.STATS["loaded"], len(compiles)
+    runs, _ = timed_calls(lambda: mjxleg.simulate(sc, butt_mass=3.0), REPEATS)
+    out["warm_simulate_s"] = float(np.median(runs))          # a simulate after the sweeps: one padded block
+    out["warm_simulate_runs_s"] = runs
+    out["simulate_after_sweep_programs"] = tracecache.STATS["traced"] + tracecache.STATS["loaded"] - before
+    out["simulate_after_sweep_executables"] = len(compiles) - nc
     return out
 
 
