@@ -444,7 +444,11 @@ ACCEL_CFC = 180  # SAE J211/1: channel frequency class for the tibia acceleratio
 DEFAULT_TIMESTEP = _c(1e-4, "s", "ASSUMPTION (project requirement): 1e-4 s or finer "
                       "(stability checked in tests/test_model.py)")
 DEFAULT_DURATION = _c(0.050, "s", "seed 004 (Ma et al. 2020): 50 ms of impact")
-EXPLODE_SPEED = _c(200.0, "m/s", "definition: any body point faster than this marks the variant 'exploded'")
+EXPLODE_SPEED = _c(200.0, "m/s", "definition: the least generalised speed (m/s or rad/s) that marks a variant "
+                   "'exploded' (the threshold is the larger of it and EXPLODE_RATE x the impact speed)")
+EXPLODE_RATE = _c(50.0, "1/m", "definition (issue 35): a variant is 'exploded' when a generalised speed exceeds this "
+                  "x the impact speed: twice the impact speed over a 40 mm arm (the bone hinges' short segments); "
+                  "random sweeps above 12 m/s reached 200-850 rad/s, the same at 25 us as at 100 us")
 
 
 def table() -> list[tuple[str, float, str, str]]:

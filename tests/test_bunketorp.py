@@ -334,7 +334,7 @@ def test_render_plan_picks_each_configuration():
 @pytest.mark.parametrize("call, field", [
     (lambda: B.configuration("rigid-low"), "configuration must be one of rigid-high"),
     (lambda: B.configuration_params("rigid-high", bumper_stiffness_scale=0.0),
-     r"bumper_stiffness_scale = 0 1 is out of range; allowed range \[0.01, 100\]"),
+     r"bumper_stiffness_scale = 0 1 is out of range; allowed range \[0.01, 10\]"),
     (lambda: B.configuration_params("rigid-high", force_scale=0.0),
      r"bumper_force_scale = 0 is out of range; allowed range \[0.01, 10\]"),
     (lambda: B.configuration_params("soft-high", bumper_height=1.2), "bumper_height = 1.2 m is out of range"),

@@ -107,11 +107,15 @@ RANGES: Mapping[str, tuple] = {
     "lbs_height": (0.02, 1.5, "m", True),
     "ble_setback": (0.0, 0.5, "m", True),
     "lbs_setback": (0.0, 0.5, "m", True),
-    "bumper_stiffness_scale": (0.01, 100.0, "1", True),
-    "ble_stiffness_scale": (0.01, 100.0, "1", True),
-    "lbs_stiffness_scale": (0.01, 100.0, "1", True),
+    # x10 of the generic curves is 14-300 kN at 120 mm, stiffer than any front-end of the fleet (a rigid wall); a
+    # bumper beyond about x20 is unstable at the default 100 us step (issue 35).  The fit allows x0.1-x2.
+    "bumper_stiffness_scale": (0.01, 10.0, "1", True),
+    "ble_stiffness_scale": (0.01, 10.0, "1", True),
+    "lbs_stiffness_scale": (0.01, 10.0, "1", True),
     "frontend_elastic_fraction": (0.01, 1.0, "1", True),
-    "frontend_damping": (0.0, 1e4, "N s/m", True),
+    # 1000 N s/m, the fit's upper bound, is 11 kN at the 11 m/s closing speed: a viscous term as large as the elastic
+    # force (seed004_fit.BOUND_REASONS); larger ones made random sweeps above 12 m/s explode at the default step
+    "frontend_damping": (0.0, 1e3, "N s/m", True),
     "car_friction": (0.0, 2.0, "1", True),
     "ground_friction": (0.0, 2.0, "1", True),
     "lig_stiffness_scale": (0.05, 20.0, "1", True),
@@ -119,9 +123,14 @@ RANGES: Mapping[str, tuple] = {
     "lig_rupture_strain": (0.01, 2.0, "1", True),
     "lig_toe_strain": (0.001, 0.5, "1", True),
     "damage_width": (1e-5, 0.5, "1", True),
-    "condyle_stiffness": (1e3, 1e8, "N/m", True),
-    "condyle_damping": (0.0, 1e5, "N s/m", True),
-    "bone_stiffness_scale": (0.01, 100.0, "1", True),
+    # below 1e5 N/m the condyles sink past MAX_CONDYLE_PENETRATION (25 mm) in the default impact: not a joint
+    "condyle_stiffness": (1e5, 1e8, "N/m", True),
+    # 3000 N s/m is about the critical damping 2 sqrt(k m) of the shank (~4 kg) on the default 5e5 N/m condyles;
+    # an over-damped contact pulls, and larger ones made random sweeps above 12 m/s explode (issue 35)
+    "condyle_damping": (0.0, 3e3, "N s/m", True),
+    # x10 of the femur's EI (~6000 N m^2) is a solid steel rod of the shaft's 14 mm radius: no bone (the sourced
+    # range is x0.44-x0.72, components.ei_sourced_range); x50 is unstable at the default step (issue 35)
+    "bone_stiffness_scale": (0.01, 10.0, "1", True),
     "knee_muscle_tone": (0.0, 10.0, "1", True),
     "support_stiffness": (0.0, 1e8, "N/m", True),
     "plate_free": (0.0, 1.0, "1", True),

@@ -98,17 +98,71 @@ PENETRATION_LIMITS = {  # definitions (constants.py): beyond these a variant is 
 }
 
 
-def status_of(metrics: dict) -> str:
-    """Status of one variant from its SI metrics: ok, nan, exploded or penetration."""
+# The inputs that make the rollout stiff, with the Params defaults they are compared with in a failed status
+STIFF_INPUTS = ("bone_stiffness_scale", "bumper_stiffness_scale", "ble_stiffness_scale", "lbs_stiffness_scale",
+                "condyle_stiffness", "condyle_damping", "lig_stiffness_scale", "lig_damping", "frontend_damping")
+FRONTEND_SCALES = ("bumper_stiffness_scale", "ble_stiffness_scale", "lbs_stiffness_scale")
+TIMESTEP_REMEDY = "a smaller Scenario.timestep"
+
+
+def defaults_of(params) -> dict:
+    """The ``STIFF_INPUTS`` of an unbatched ``Params`` as floats: the ``defaults`` of :func:`status_of`."""
+    return {f: float(np.asarray(getattr(params, f))) for f in STIFF_INPUTS}
+
+
+def explode_threshold(speed: float | None) -> float:
+    """The generalised speed beyond which a variant is 'exploded': the larger of ``EXPLODE_SPEED`` and
+    ``EXPLODE_RATE`` x the impact speed (m/s; None: ``EXPLODE_SPEED``)."""
+    rate = 0.0 if speed is None or not np.isfinite(speed) else float(C.EXPLODE_RATE) * float(speed)
+    return max(float(C.EXPLODE_SPEED), rate)
+
+
+def _stiffest(params: dict | None, defaults: dict | None) -> str:
+    """``"; the stiffest input: NAME = V (default D)"``: the input of ``STIFF_INPUTS`` furthest above its default in
+    log, or ``""`` when none is above it (or nothing is known)."""
+    if not params or not defaults:
+        return ""
+    ratios = {k: params[k] / defaults[k] for k in STIFF_INPUTS if k in params and defaults.get(k, 0) > 0}
+    ratios = {k: r for k, r in ratios.items() if np.isfinite(r) and r > 1.0}
+    if not ratios:
+        return ""
+    k = max(ratios, key=ratios.get)
+    return f"; the stiffest input: {k} = {params[k]:.4g} (default {defaults[k]:.4g}), bring it toward its default"
+
+
+def status_of(metrics: dict, params: dict | None = None, defaults: dict | None = None) -> str:
+    """Status of one variant from its SI metrics: ``ok``, or ``nan``, ``exploded`` or ``penetration`` with the
+    cause and a remedy.
+
+    Args:
+      metrics: the variant's SI metrics (``rollout.finalize`` keys).
+      params: the variant's scalar inputs (SI), if known: the impact speed sets the explode threshold
+        (:func:`explode_threshold`), and a failed status names the stiffest input.
+      defaults: the scenario's default inputs, what ``params`` is compared with.
+    """
+    speed = params.get("speed") if params else None
     # a rupture time is inf when the ligament never ruptured; any NaN, or any other inf, is a failure
     bad = [k for k, v in metrics.items() if np.isnan(v) or (np.isinf(v) and not k.endswith(EVENT_TIMES))]
     if bad:
-        return f"nan: {bad[0]} is not finite"
-    if metrics["max_speed"] > float(C.EXPLODE_SPEED):
-        return f"exploded: a generalised velocity exceeded {float(C.EXPLODE_SPEED):g}"
-    for key, lim in PENETRATION_LIMITS.items():
-        if metrics[key] > lim:
-            return f"penetration: {key} {metrics[key] * 1e3:.0f} mm > {lim * 1e3:.0f} mm"
+        return f"nan: {bad[0]} is not finite (the integration diverged): try {TIMESTEP_REMEDY}" \
+               + _stiffest(params, defaults)
+    lim = explode_threshold(speed)
+    if metrics["max_speed"] > lim:
+        return (f"exploded: a generalised velocity reached {metrics['max_speed']:.0f} > {lim:.0f} (m/s or rad/s): "
+                f"try {TIMESTEP_REMEDY}" + _stiffest(params, defaults))
+    if metrics["max_condyle_penetration"] > PENETRATION_LIMITS["max_condyle_penetration"]:
+        lim = PENETRATION_LIMITS["max_condyle_penetration"]
+        return (f"penetration: max_condyle_penetration {metrics['max_condyle_penetration'] * 1e3:.0f} mm > "
+                f"{lim * 1e3:.0f} mm: the condyles are too soft for this impact (raise condyle_stiffness)")
+    if metrics["max_frontend_penetration"] > PENETRATION_LIMITS["max_frontend_penetration"]:
+        lim = PENETRATION_LIMITS["max_frontend_penetration"]
+        soft = ""
+        if params:
+            k = min((k for k in FRONTEND_SCALES if k in params), key=lambda k: params[k], default=None)
+            soft = f"; its softest part: {k} = {params[k]:.3g}" if k else ""
+        return (f"penetration: max_frontend_penetration {metrics['max_frontend_penetration'] * 1e3:.0f} mm > "
+                f"{lim * 1e3:.0f} mm: the front-end is too soft for the speed (raise its stiffness scales or lower "
+                f"the speed){soft}")
     return STATUS_OK
 
 
@@ -116,8 +170,9 @@ def to_host(tree):
     return jax.tree_util.tree_map(np.asarray, jax.device_get(tree))
 
 
-def rows(params_batch, metrics_batch) -> pd.DataFrame:
-    """Tidy DataFrame, one row per variant: params, metrics (edge units) and ``status``."""
+def rows(params_batch, metrics_batch, defaults: dict | None = None) -> pd.DataFrame:
+    """Tidy DataFrame, one row per variant: params, metrics (edge units) and ``status``
+    (:func:`status_of`; ``defaults``: the scenario's default scalar inputs, which a failed status compares with)."""
     pb = to_host(params_batch)
     mb = to_host(metrics_batch)
     n = int(np.shape(mb["bumper_force"])[0])
@@ -136,7 +191,10 @@ def rows(params_batch, metrics_batch) -> pd.DataFrame:
         sec = np.asarray(mb["fracture_section"]).reshape(n).astype(int)
         data["fracture_section"] = np.array([SECTIONS[i] if i >= 0 else "" for i in sec], dtype=object)
     df = pd.DataFrame(data)
-    df["status"] = [status_of({k: float(np.asarray(v)[i]) for k, v in mb.items()}) for i in range(n)]
+    fields = [f for f in STIFF_INPUTS + ("speed",) if hasattr(pb, f)]
+    given = {f: np.broadcast_to(np.asarray(getattr(pb, f), dtype=float).reshape(-1), (n,)) for f in fields}
+    df["status"] = [status_of({k: float(np.asarray(v)[i]) for k, v in mb.items()},
+                              {f: float(given[f][i]) for f in fields}, defaults) for i in range(n)]
     return df
 
 
