@@ -128,6 +128,29 @@ LIG_REST_LENGTH_SEED002 = MappingProxyType({
     "PMCL": _c(0.065, "m", "seed 002 Table 1"),
 })
 
+# The "vivaplus" ligament set (model.anatomy): the VIVA+ open human body model's knee ligaments (its
+# documentation and model/common/vivaplus-materials.k, LGPL; shared/sources.md) on Lenhart 2015's attachment lines.
+_VIVA_DOC = "VIVA+ model documentation (secondary, citing the literature; shared/sources.md)"
+_VIVA_K = "VIVA+ vivaplus-materials.k after Kunitomi et al. 2017: slope of the curve's last segment"
+LIG_REST_LENGTH_VIVAPLUS = MappingProxyType({
+    "ACL": _c(0.0329, "m", f"{_VIVA_DOC}: ACL 32.9 mm (male)"),
+    "PCL": _c(0.035, "m", f"{_VIVA_DOC}: PCL 32-38 mm; ASSUMPTION the midpoint"),
+    "LCL": _c(0.0613, "m", f"{_VIVA_DOC}: LCL 61.3 mm (male)"),
+    "AMCL": _c(0.0875, "m", f"{_VIVA_DOC}: MCL 87.5 mm"),
+})
+LIG_PRESTRAIN_VIVAPLUS = MappingProxyType({
+    "ACL": _c(0.049, "1", "VIVA+ pretension after Adouni et al. 2020: ACL 4.9 %"),
+    "PCL": _c(0.030, "1", "VIVA+ pretension after Adouni et al. 2020: PCL 3.0 %"),
+    "LCL": _c(0.030, "1", "VIVA+ pretension after Adouni et al. 2020: LCL 3.0 %"),
+    "AMCL": _c(0.033, "1", "VIVA+ pretension after Adouni et al. 2020: MCL 3.3 %"),
+})
+LIG_STIFFNESS_VIVAPLUS = MappingProxyType({   # N per mm of elongation; N per unit strain = this x 1000 x length
+    "ACL": _c(169.0, "N/mm", f"{_VIVA_K}: aACL 6.18->1009, 15->2500 (mm->N)"),
+    "PCL": _c(317.0, "N/mm", f"{_VIVA_K}: aPCL 10->1140, 15->2500 plus pPCL 10->550, 15->775 (mm->N)"),
+    "LCL": _c(65.4, "N/mm", f"{_VIVA_K}: LCL 6.91->471, 15->1000 (mm->N)"),
+    "AMCL": _c(119.8, "N/mm", f"{_VIVA_K}: MCL 6.23->449, 15->1500 (mm->N)"),
+})
+
 # Lenhart 2015 knee frames, see mjxleg/model/data/README.md
 LENHART_KNEE_FROM_HIP = _c(
     0.37418, "m",

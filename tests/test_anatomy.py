@@ -20,7 +20,7 @@ TABLE1 = {"ACL": 0.025, "PCL": 0.035, "LCL": 0.055, "AMCL": 0.065, "PMCL": 0.065
 PRESTRAIN = 0.05       # seed 002: initial elongation 5 % of the untensed length
 
 ANTHROS = [C.US50M, C.CN50M]
-SETS = ["wittek2000", "lenhart2015"]
+SETS = ["wittek2000", "lenhart2015", "vivaplus"]
 
 
 def idx(geom, name):
@@ -109,6 +109,34 @@ def test_wittek_capsule_prestrained_5_percent():
 
 
 # ---------------------------------------------------------------------------
+# vivaplus (VIVA+ on Lenhart's lines)
+# ---------------------------------------------------------------------------
+
+# VIVA+ (shared/sources.md), written out by hand: length (m), pretension, last slope of the curve (N/mm)
+VIVAPLUS = {"ACL": (0.0329, 0.049, (2500 - 1009) / (15 - 6.18)), "PCL": (0.035, 0.030, (2500 - 1140) / 5 + 225 / 5),
+            "LCL": (0.0613, 0.030, (1000 - 471) / (15 - 6.91)), "AMCL": (0.0875, 0.033, (1500 - 449) / (15 - 6.23))}
+
+
+@pytest.mark.parametrize("anthro", ANTHROS, ids=lambda a: a.name)
+def test_vivaplus_lengths_pretension_and_stiffness(anthro):
+    """The four VIVA+ ligaments: rest length as reported, initial length (1 + pretension) x it, on Lenhart's line
+    (same midpoint and direction), N per unit strain = the curve's last slope x length (to 0.1 N/mm of
+    rounding); the other bundles are Lenhart's."""
+    v = A.ligament_geometry(anthro, "vivaplus")
+    p = A.ligament_geometry(anthro, "lenhart2015")
+    for name, (length, pre, slope) in VIVAPLUS.items():
+        i = idx(v, name)
+        assert abs(v.rest_length[i] - length) < LENGTH_ATOL, name
+        assert abs(np.linalg.norm(v.femur[i] - v.tibia[i]) - (1 + pre) * length) < LENGTH_ATOL, name
+        np.testing.assert_allclose(0.5 * (v.femur[i] + v.tibia[i]), 0.5 * (p.femur[i] + p.tibia[i]), atol=1e-12)
+        assert v.stiffness[i] / 1e3 / length == pytest.approx(slope, abs=0.1), name
+    for name in ("PMCL", "CAP1", "CAP2", "CAP3", "CAP4"):
+        i = idx(v, name)
+        assert v.rest_length[i] == p.rest_length[i] and v.stiffness[i] == p.stiffness[i], name
+        np.testing.assert_array_equal(v.femur[i], p.femur[i])
+
+
+# ---------------------------------------------------------------------------
 # anatomical sides (both parameter sets, both anthropometries)
 # ---------------------------------------------------------------------------
 
@@ -176,5 +204,6 @@ def test_lenhart_lcl_hand_case():
 
 
 def test_unknown_ligament_set():
-    with pytest.raises(ValueError, match=r"ligament_set must be one of \('wittek2000', 'lenhart2015'\), got 'woo1997'"):
+    with pytest.raises(ValueError,
+                       match=r"ligament_set must be one of \('wittek2000', 'lenhart2015', 'vivaplus'\), got 'woo1997'"):
         A.ligament_geometry(C.US50M, "woo1997")

@@ -87,8 +87,11 @@ def ligament_geometry(anthro: C.Anthropometry, parameter_set: str = LigamentSet.
     Args:
       anthro: the leg anthropometry (sets the scale).
       parameter_set: ``"wittek2000"`` (seed 002: Table 1 untensed lengths, 5 % pre-elongation,
-        1000 N per 10 % for every ligament) or ``"lenhart2015"`` (the published slack lengths and
-        summed bundle stiffnesses, scaled).
+        1000 N per 10 % for every ligament), ``"lenhart2015"`` (the published slack lengths and
+        summed bundle stiffnesses, scaled) or ``"vivaplus"`` (the ACL, PCL, LCL and MCL of the VIVA+ model:
+        its reported lengths, pretension and the last slope of its force-elongation curves,
+        ``constants.LIG_*_VIVAPLUS``, placed on Lenhart's attachment lines as ``wittek2000`` places seed 002's;
+        Lenhart's posterior oblique bundle and capsule as in ``lenhart2015``).
 
     For ``wittek2000`` the published attachment line of each ligament keeps its midpoint and
     direction, and its two sites are moved along it so that the initial length is
@@ -126,10 +129,22 @@ def ligament_geometry(anthro: C.Anthropometry, parameter_set: str = LigamentSet.
         tib = mid - 0.5 * target[:, None] * u
         stiff = np.full(len(names), float(C.LIG_STIFFNESS))
         src = "seed 002 Table 1 lengths + 5 % pre-elongation on Lenhart 2015 attachment lines"
-    else:   # LigamentSet.LENHART2015
+    elif parameter_set == LigamentSet.LENHART2015:
         rest = np.array(l0_pub)
         stiff = np.array(k_pub)
         src = "Lenhart et al. 2015 bundle slack lengths and stiffnesses (group means / sums), scaled"
+    else:   # LigamentSet.VIVAPLUS
+        rest, stiff = np.array(l0_pub), np.array(k_pub)
+        for i, n in enumerate(names):
+            if n not in C.LIG_REST_LENGTH_VIVAPLUS:
+                continue   # the MCL's posterior oblique and deep bundles and the capsule: Lenhart's, as above
+            rest[i] = float(C.LIG_REST_LENGTH_VIVAPLUS[n])
+            target = rest[i] * (1 + float(C.LIG_PRESTRAIN_VIVAPLUS[n]))
+            mid, u = 0.5 * (fem[i] + tib[i]), (fem[i] - tib[i]) / anat[i]
+            fem[i], tib[i] = mid + 0.5 * target * u, mid - 0.5 * target * u
+            stiff[i] = float(C.LIG_STIFFNESS_VIVAPLUS[n]) * 1e3 * rest[i]
+        src = ("VIVA+ ACL, PCL, LCL and MCL (reported lengths, Adouni 2020 pretension, Kunitomi 2017 stiffness) on "
+               "Lenhart 2015 attachment lines; Lenhart's other bundles")
     return LigamentGeometry(tuple(names), fem, tib, rest, anat, stiff, src)
 
 

@@ -454,7 +454,7 @@ for _name in STRUCK_LEG_FIELDS:
 
 
 @functools.lru_cache(maxsize=16)
-def build(anthropometry: str = C.AnthropometryName.US50M, ligament_set: str = LigamentSet.WITTEK2000,
+def build(anthropometry: str = C.AnthropometryName.US50M, ligament_set: str = LigamentSet.VIVAPLUS,
           ankle_locked: bool = False, frontend: str = C.FrontendName.SHAPE1,
           timestep: float = float(C.DEFAULT_TIMESTEP), setup: str = Setup.ISOLATED,
           impact_side: str = Side.LATERAL) -> LegModel:
@@ -462,7 +462,8 @@ def build(anthropometry: str = C.AnthropometryName.US50M, ligament_set: str = Li
 
     Args:
       anthropometry: key of ``constants.ANTHROPOMETRIES`` (``constants.AnthropometryName``).
-      ligament_set: a ``vocabulary.LigamentSet``: ``"wittek2000"`` (seed 002) or ``"lenhart2015"``.
+      ligament_set: a ``vocabulary.LigamentSet``: ``"vivaplus"`` (the default, the human's knee), ``"wittek2000"``
+        (seed 002) or ``"lenhart2015"``.
       ankle_locked: build without ankle joints (foot welded to the tibia).
       frontend: key of ``constants.FRONTENDS`` (``constants.FrontendName``); only sets the drawn geometry
         (the force laws take heights from ``Params``).

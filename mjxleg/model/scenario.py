@@ -118,7 +118,9 @@ class Scenario:
         sliding plate; ``butt_mass`` is unused).
       frontend: front-end preset giving the default heights and curves (``constants.FrontendName``,
         ``constants.FRONTENDS``).
-      ligament_set: (``vocabulary.LigamentSet``) ``"wittek2000"`` (seed 002) or ``"lenhart2015"``.
+      ligament_set: (``vocabulary.LigamentSet``) ``"vivaplus"`` (the default, the human's knee: the VIVA+ model's
+        ligaments on Lenhart 2015's attachment lines, ``model.anatomy``), ``"wittek2000"`` (seed 002) or
+        ``"lenhart2015"``.
       ankle_locked: weld the foot to the tibia.
       timestep: s.   duration: s.
       record: channels to record (keys of ``CHANNELS``).
@@ -145,7 +147,7 @@ class Scenario:
     anthropometry: str = C.AnthropometryName.US50M
     setup: str = Setup.ISOLATED
     frontend: str = C.FrontendName.SHAPE1
-    ligament_set: str = LigamentSet.WITTEK2000
+    ligament_set: str = LigamentSet.VIVAPLUS
     ankle_locked: bool = False
     timestep: float = float(C.DEFAULT_TIMESTEP)
     duration: float = float(C.DEFAULT_DURATION)

@@ -29,6 +29,7 @@ class LigamentSet(Choice):
 
     WITTEK2000 = "wittek2000"     # seed 002
     LENHART2015 = "lenhart2015"
+    VIVAPLUS = "vivaplus"         # VIVA+'s ACL, PCL, LCL and MCL on Lenhart 2015's lines; its other bundles Lenhart's
 
 
 class Side(Choice):

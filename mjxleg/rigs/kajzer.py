@@ -26,7 +26,7 @@ from mjxleg.constants import AnthropometryName
 from mjxleg.errors import ParamError
 from mjxleg.model import params as P
 from mjxleg.model.scenario import Scenario
-from mjxleg.model.vocabulary import LigamentSet, Setup, Side
+from mjxleg.model.vocabulary import Setup, Side
 from mjxleg.sweeps import results
 
 RIGS = ("shearing", "bending")
@@ -79,8 +79,9 @@ def rig_params(rig: str, speed_kmh: float, anthropometry: str = AnthropometryNam
 
 def scenario(impact_side: str = Side.LATERAL, *, duration: float = 0.050, record=(), record_every: int = 5,
              anthropometry: str = AnthropometryName.US50M) -> Scenario:
-    """The Kajzer rig scenario (seed 002 set-up: US 50th male, Wittek ligaments, ankle free)."""
-    return Scenario(anthropometry=anthropometry, setup=Setup.KAJZER, ligament_set=LigamentSet.WITTEK2000,
+    """The Kajzer rig scenario (seed 002 set-up: US 50th male, ankle free), with the human's knee (the Scenario's
+    default ligament set, ``vivaplus``): the rig tests our human, not seed 002's Wittek knee."""
+    return Scenario(anthropometry=anthropometry, setup=Setup.KAJZER,
                     duration=duration, record=tuple(record), record_every=record_every, impact_side=impact_side)
 
 

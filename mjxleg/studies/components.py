@@ -14,9 +14,8 @@ The component level of a human body model's validation (VIVA+, SAFER HBM, GHBMC)
    criterion *is* Kerrigan's failure moments, so those rows are ``sourced``: a check of the criterion, not a
    validation.
 3. **Knee 4-point valgus bending to the first ligament failure** (Kerrigan et al. 2003: 134 +/- 7 N m;
-   Bose et al. 2004: the MCL was the only major structure injured), for the knee as it ships and for the
-   ligament set with sourced lengths (``lenhart2015``, whose sMCL is 88 mm, the VIVA+ 87.5 mm), muscle tone
-   off.
+   Bose et al. 2004: the MCL was the only major structure injured), for the knee as it ships (``vivaplus``)
+   and, for comparison, seed 002's (``wittek2000``) and Lenhart's own (``lenhart2015``), muscle tone off.
 
 Writes ``components.csv`` (test, metric, ours, published mean / SD / range, n, source, and whether the row
 is fitted, sourced or predicted), ``parameters.csv`` (the human inputs with their sourced ranges), the curves
@@ -55,7 +54,14 @@ EXTRA_S = 0.030                            # definition: each Ivarsson rig runs 
 FIT_BOUNDS = (0.1, 4.0)                    # x FEMUR_EI: see EI_SOURCED; wide, so a fit on a bound is a finding
 MIN_RATING_SAMPLES = 20                    # definition: a rating window shorter than 2 ms is not rated
 MCL = ("AMCL", "PMCL")                     # the MCL of the references: our anterior and posterior bundles
-KNEE_SETS = (LigamentSet.WITTEK2000, LigamentSet.LENHART2015)
+KNEE_SETS = (LigamentSet.VIVAPLUS, LigamentSet.WITTEK2000, LigamentSet.LENHART2015)   # the first ships
+KNEE_NOTES = {
+    LigamentSet.VIVAPLUS: "the knee as it ships (VIVA+ ACL, PCL, LCL and MCL: sMCL 87.5 mm, 3.3 % pretension, "
+                          "120 N/mm; Lenhart 2015 sites and other bundles)",
+    LigamentSet.WITTEK2000: "seed 002's knee (Table 1 lengths, 1000 N per 10 %), the default until issue 34",
+    LigamentSet.LENHART2015: "Lenhart 2015's own lengths and stiffnesses (sMCL 88 mm, 3000 N per unit strain), "
+                             "not the default",
+}
 SAFER_V11_ISO = {("combined", "PA"): 0.79, ("combined", "AP"): 0.74, ("bending", "PA"): 0.39, ("bending", "AP"): 0.54}
 SAFER_SOURCE = ("SAFER HBM v11 validation notebook (github.com/saferhbm/validation, build_jupyter_book, "
                 "Ivarsson-2009-femur-shaft/SAFER_11.0/Ivarsson-2009.ipynb): mean ISO/TS 18571 rating")
@@ -273,10 +279,9 @@ def run_knee(p: P.Params) -> tuple[list[dict], pd.DataFrame]:
         names = o["ligaments"]
         idx = int(o["failure_index"])
         first = names[idx] if idx >= 0 else "none"
-        ships = lig_set == LigamentSet.WITTEK2000
+        ships = lig_set == KNEE_SETS[0]
         tag = f"knee_valgus_{lig_set}"
-        note = ("the knee as it ships (seed 002 lengths)" if ships else
-                "sourced lengths (Lenhart 2015: sMCL 88 mm, VIVA+ 87.5 mm), not the default")
+        note = KNEE_NOTES[lig_set]
         rows.append(_row(tag, "failure_moment", float(o["failure_moment"]), "N m", "predicted", KERRIGAN, mean=134.0,
                          sd=7.0, n=3, counted=ships, note=f"{note}; muscle tone off; earlier studies 284-351 N m"))
         rows.append(_row(tag, "first_failure_is_mcl", float(first in MCL), "1", "predicted",

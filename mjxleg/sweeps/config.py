@@ -14,7 +14,7 @@ Schema (every table is optional except the plan: exactly one of ``[grid]`` or ``
     anthropometry = "us50m"                # us50m | cn50m
     setup = "isolated"                     # isolated | standing | full_body | kajzer
     frontend = "shape1"                    # shape0 .. shape3
-    ligament_set = "wittek2000"            # wittek2000 | lenhart2015
+    ligament_set = "vivaplus"              # vivaplus | wittek2000 | lenhart2015
     ankle_locked = false
     timestep = 1e-4                        # s, [1e-6, 1e-3]
     duration = 0.05                        # s, (0, 1]
