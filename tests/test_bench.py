@@ -131,7 +131,7 @@ def test_metrics_probe_is_the_study_in_a_fresh_process():
 
     got = bench.study_metrics(False, None, duration=0.002, chunk_size=2)
     sc = dataclasses.replace(quickstart.scenario(), duration=0.002)
-    df = runner.sweep(sc, {"butt_mass": quickstart.masses()}, chunk_size=2, progress=False)
+    df = runner.sweep(sc.batched(2), {"butt_mass": quickstart.masses()}, progress=False)
     assert list(got) == list(published.SEED004_METRICS)
     for col in published.SEED004_METRICS:
         np.testing.assert_allclose(got[col], df[col].to_numpy(), rtol=1e-6, err_msg=col)

@@ -136,7 +136,7 @@ def test_sigkill_mid_chunk_then_resume_equals_uninterrupted(tmp_path, programs):
     with programs() as n:
         with pytest.raises(ConfigError, match="holds a different sweep"):
             runner.sweep_config(other, killed, progress=False)
-        with pytest.raises(ConfigError, match="chunk_size changed: there 4, now 6"):
+        with pytest.raises(ConfigError, match=r"(chunk_size|batch_size) changed: there 4, now 6"):
             changed = mjxleg.sweeps.config.parse_config(CONFIG.read_text().replace("chunk_size = 4", "chunk_size = 6"))
             runner.sweep_config(changed, killed, progress=False)
     assert n.programs == 0
