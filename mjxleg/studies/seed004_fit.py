@@ -366,8 +366,11 @@ def _print(r, fitdf: pd.DataFrame, pred: pd.DataFrame, fb: pd.DataFrame, wall: f
         for s in FIT_SHAPES:
             d = fitdf[fitdf["shape"] == s]
             e = d.relerr.abs()
-            print(f"  {s}: mean |relerr| over the 7 fitted metrics {100 * e[d.fitted].mean():.1f} %, "
-                  f"over all 10 {100 * e.mean():.1f} %, max (fitted) {100 * e[d.fitted].max():.1f} %")
+            moments = d["metric"].isin(FIT_METRICS)
+            print(f"  {s}: mean |relerr| over the {int(moments.sum())} bone moments {100 * e[moments].mean():.1f} %, "
+                  f"over the {int(d.fitted.sum())} fitted numbers (moments and MCL rupture time) "
+                  f"{100 * e[d.fitted].mean():.1f} %, over all {len(d)} rows {100 * e.mean():.1f} %, "
+                  f"max (fitted) {100 * e[d.fitted].max():.1f} %")
         print("Predictions (never fitted): isolated limb, mean |relerr| against Tables A1/A2 isolated columns")
         means = pred[pred["kind"] == "isolated_mean"].pivot_table(index=["shape", "butt_mass_kg"], columns="metric",
                                                                   values="ours", dropna=False)
