@@ -14,6 +14,8 @@ from mjxleg.rollout import reference
 QPOS_ATOL = 1e-4        # m or rad, over the first 20 ms (float32; measured 9.3e-7)
 FORCE_RTOL = 1e-3       # of the peak bumper force
 TENDON_ATOL = 1e-6      # m: our ligament length against MuJoCo's own spatial-tendon length
+IMPACT_MIN_FORCE = 1000.0   # N: the bumper force that shows the impact happened (measured 2.8 kN on the default
+                            # set: its bumper x0.108; 3000 N was the guard on the stiffer earlier bumpers)
 
 
 def test_rollout_matches_mujoco_c_first_20ms(short_scenario):
@@ -27,7 +29,7 @@ def test_rollout_matches_mujoco_c_first_20ms(short_scenario):
     assert err < QPOS_ATOL, f"max |qpos ours - C| = {err:.3g} over {sc.duration * 1e3:.0f} ms"
     # the impact really happened in the compared window
     f_ours, f_c = r.records["part_force"][:, 0], c["part_force"][:, 0]
-    assert f_c.max() > 3000.0
+    assert f_c.max() > IMPACT_MIN_FORCE
     assert np.abs(f_ours - f_c).max() < FORCE_RTOL * f_c.max()
     # the knee moved (the comparison is not of a resting leg)
     kq = knee._knee_qadr(sc.model())
