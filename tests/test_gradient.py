@@ -19,7 +19,8 @@ import numpy as np
 import pytest
 
 REL_TOL = 0.05      # the gradient tolerance: relative error <= 5 %
-DURATION = 0.015    # s; the same check over the full 50 ms gave a max relative error of 0.24 %
+DURATION = 0.025    # s; over 15 ms the femur-up peak's elasticity w.r.t. the ligament stiffness scale fell to
+                    # 0.007 on the vivaplus knee (its MCL takes load later); the full 50 ms gave 0.24 % before
 MIN_ELASTICITY = 0.01   # |d ln(peak) / d ln(param)| floor: each peak really depends on each parameter
 REVERSE_TIMEOUT = 1200.0    # s; the run_one check alone, nearly all compiling
 
@@ -82,7 +83,7 @@ def test_fracturing_rollout_gradients_match_central_differences_float64():
 def test_reverse_mode_matches_central_differences_float64():
     """``jax.grad`` of the smooth femur-up moment peak w.r.t. the buttock mass and the ligament
     stiffness scale through ``run_one`` at (2 kg, 1), against central differences of the same scalar.
-    Measured over 15 ms: max relative error 7e-9; elasticities of the peak 0.02-0.13.
+    Measured over 25 ms (``DURATION``); over 15 ms on seed 002's knee: max relative error 7e-9, elasticities 0.02-0.13.
 
     Left to the command (``python -m mjxleg.gradcheck --reverse``; here ``--no-forward --no-batch``),
     to keep the slow tier inside CI's time: the comparison with ``jax.jacfwd`` (2e-14), and

@@ -82,7 +82,9 @@ def test_known_optimum_is_recovered():
     base = seed004_fit.case_params("shape1")
     truth = base.replace(bumper_stiffness_scale=0.4)
     met, _ = rollout.compiled_rollout(sc)(P.stack([truth, truth]))
-    keys = ("tibia_up_moment", "tibia_midup_moment", "knee_shear")
+    # two peaks monotonic in the bumper scale; the knee shear peak is not (on the vivaplus knee its minimum lies
+    # near x1, the start: 4.8 mm at x0.4, 1.3 mm at x1, 4.4 mm at x1.4), a local minimum for any fitter
+    keys = ("tibia_up_moment", "tibia_midup_moment")
     ref = {k: float(met[k][0]) for k in keys}
     r = calibrate_batched(sc, P.stack([base]), free=["bumper_stiffness_scale"], reference=ref,
                           bounds={"bumper_stiffness_scale": (0.1, 2.0)}, starts=[[1.0]], max_nfev=15, verbose=False)
