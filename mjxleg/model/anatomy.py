@@ -81,6 +81,14 @@ class LigamentGeometry:
     source: str
 
 
+def _slide_to_length(fem: np.ndarray, tib: np.ndarray, length: np.ndarray, target: np.ndarray):
+    """The (n, 3) sites ``fem``, ``tib`` (now ``length`` apart) slid along their lines, midpoint and direction kept,
+    to ``target`` apart."""
+    mid = 0.5 * (fem + tib)
+    u = (fem - tib) / length[:, None]
+    return mid + 0.5 * target[:, None] * u, mid - 0.5 * target[:, None] * u
+
+
 def ligament_geometry(anthro: C.Anthropometry, parameter_set: str = LigamentSet.WITTEK2000) -> LigamentGeometry:
     """Ligament sites and rest lengths for one anthropometry.
 
@@ -122,11 +130,7 @@ def ligament_geometry(anthro: C.Anthropometry, parameter_set: str = LigamentSet.
     if parameter_set == LigamentSet.WITTEK2000:
         rest = np.array([float(C.LIG_REST_LENGTH_SEED002[n]) if n in C.LIG_REST_LENGTH_SEED002
                          else anat[i] / (1 + pre) for i, n in enumerate(names)])
-        target = rest * (1 + pre)
-        mid = 0.5 * (fem + tib)
-        u = (fem - tib) / anat[:, None]
-        fem = mid + 0.5 * target[:, None] * u
-        tib = mid - 0.5 * target[:, None] * u
+        fem, tib = _slide_to_length(fem, tib, anat, rest * (1 + pre))
         stiff = np.full(len(names), float(C.LIG_STIFFNESS))
         src = "seed 002 Table 1 lengths + 5 % pre-elongation on Lenhart 2015 attachment lines"
     elif parameter_set == LigamentSet.LENHART2015:
@@ -135,14 +139,12 @@ def ligament_geometry(anthro: C.Anthropometry, parameter_set: str = LigamentSet.
         src = "Lenhart et al. 2015 bundle slack lengths and stiffnesses (group means / sums), scaled"
     else:   # LigamentSet.VIVAPLUS
         rest, stiff = np.array(l0_pub), np.array(k_pub)
-        for i, n in enumerate(names):
-            if n not in C.LIG_REST_LENGTH_VIVAPLUS:
-                continue   # the MCL's posterior oblique and deep bundles and the capsule: Lenhart's, as above
-            rest[i] = float(C.LIG_REST_LENGTH_VIVAPLUS[n])
-            target = rest[i] * (1 + float(C.LIG_PRESTRAIN_VIVAPLUS[n]))
-            mid, u = 0.5 * (fem[i] + tib[i]), (fem[i] - tib[i]) / anat[i]
-            fem[i], tib[i] = mid + 0.5 * target * u, mid - 0.5 * target * u
-            stiff[i] = float(C.LIG_STIFFNESS_VIVAPLUS[n]) * 1e3 * rest[i]
+        # VIVA+'s four ligaments; the MCL's posterior oblique bundle and the capsule stay Lenhart's, as above
+        viva = [i for i, n in enumerate(names) if n in C.LIG_REST_LENGTH_VIVAPLUS]
+        rest[viva] = [float(C.LIG_REST_LENGTH_VIVAPLUS[names[i]]) for i in viva]
+        pre_viva = np.array([float(C.LIG_PRESTRAIN_VIVAPLUS[names[i]]) for i in viva])
+        fem[viva], tib[viva] = _slide_to_length(fem[viva], tib[viva], anat[viva], rest[viva] * (1 + pre_viva))
+        stiff[viva] = [float(C.LIG_STIFFNESS_VIVAPLUS[names[i]]) * 1e3 * rest[i] for i in viva]
         src = ("VIVA+ ACL, PCL, LCL and MCL (reported lengths, Adouni 2020 pretension, Kunitomi 2017 stiffness) on "
                "Lenhart 2015 attachment lines; Lenhart's other bundles")
     return LigamentGeometry(tuple(names), fem, tib, rest, anat, stiff, src)
