@@ -116,7 +116,7 @@ def run_chunk(scenario: Scenario, columns: Mapping[str, np.ndarray], base: P.Par
     batch, _ = grid_to_params(scenario, {k: np.asarray(v) for k, v in columns.items()}, base)
     metrics, recs = run_blocks(scenario, batch)
     variants = np.arange(start, start + m, dtype=np.int64)
-    df = results.rows(batch, metrics, results.defaults_of(P.default_params(scenario.frontend, scenario.param_set)))
+    df = results.rows(batch, metrics, results.scenario_defaults(scenario.frontend, scenario.param_set))
     df.insert(0, "variant", variants)
     hist = results.history_rows(recs, variants) if scenario.record else None
     return df, hist

@@ -5,6 +5,7 @@ Only this module moves data from device to host.
 
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 
@@ -13,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from mjxleg import constants as C
+from mjxleg.model import params as P
 from mjxleg.model.anatomy import LIGAMENT_COLUMNS  # noqa: F401  (the column prefix of each ligament)
 from mjxleg.model.build import SECTIONS
 
@@ -102,12 +104,24 @@ PENETRATION_LIMITS = {  # definitions (constants.py): beyond these a variant is 
 STIFF_INPUTS = ("bone_stiffness_scale", "bumper_stiffness_scale", "ble_stiffness_scale", "lbs_stiffness_scale",
                 "condyle_stiffness", "condyle_damping", "lig_stiffness_scale", "lig_damping", "frontend_damping")
 FRONTEND_SCALES = ("bumper_stiffness_scale", "ble_stiffness_scale", "lbs_stiffness_scale")
+PENETRATION_CAUSES = {   # each PENETRATION_LIMITS key: its cause and remedy in a failed status
+    "max_condyle_penetration": "the condyles are too soft for this impact (raise condyle_stiffness)",
+    "max_frontend_penetration": "the front-end is too soft for the speed (raise its stiffness scales or lower the "
+                                "speed)",
+}
 TIMESTEP_REMEDY = "a smaller Scenario.timestep"
 
 
 def defaults_of(params) -> dict:
     """The ``STIFF_INPUTS`` of an unbatched ``Params`` as floats: the ``defaults`` of :func:`status_of`."""
     return {f: float(np.asarray(getattr(params, f))) for f in STIFF_INPUTS}
+
+
+@functools.lru_cache(maxsize=32)
+def scenario_defaults(frontend: str, param_set: str) -> dict:
+    """:func:`defaults_of` the default ``Params`` of a scenario's front-end and parameter set (cached: a sweep asks
+    once per chunk)."""
+    return defaults_of(P.default_params(frontend, param_set))
 
 
 def explode_threshold(speed: float | None) -> float:
@@ -150,19 +164,14 @@ def status_of(metrics: dict, params: dict | None = None, defaults: dict | None =
     if metrics["max_speed"] > lim:
         return (f"exploded: a generalised velocity reached {metrics['max_speed']:.0f} > {lim:.0f} (m/s or rad/s): "
                 f"try {TIMESTEP_REMEDY}" + _stiffest(params, defaults))
-    if metrics["max_condyle_penetration"] > PENETRATION_LIMITS["max_condyle_penetration"]:
-        lim = PENETRATION_LIMITS["max_condyle_penetration"]
-        return (f"penetration: max_condyle_penetration {metrics['max_condyle_penetration'] * 1e3:.0f} mm > "
-                f"{lim * 1e3:.0f} mm: the condyles are too soft for this impact (raise condyle_stiffness)")
-    if metrics["max_frontend_penetration"] > PENETRATION_LIMITS["max_frontend_penetration"]:
-        lim = PENETRATION_LIMITS["max_frontend_penetration"]
-        soft = ""
-        if params:
-            k = min((k for k in FRONTEND_SCALES if k in params), key=lambda k: params[k], default=None)
-            soft = f"; its softest part: {k} = {params[k]:.3g}" if k else ""
-        return (f"penetration: max_frontend_penetration {metrics['max_frontend_penetration'] * 1e3:.0f} mm > "
-                f"{lim * 1e3:.0f} mm: the front-end is too soft for the speed (raise its stiffness scales or lower "
-                f"the speed){soft}")
+    for key, lim in PENETRATION_LIMITS.items():
+        if metrics[key] > lim:
+            soft = ""
+            if key == "max_frontend_penetration" and params:
+                k = min((k for k in FRONTEND_SCALES if k in params), key=lambda k: params[k], default=None)
+                soft = f"; its softest part: {k} = {params[k]:.3g}" if k else ""
+            return (f"penetration: {key} {metrics[key] * 1e3:.0f} mm > {lim * 1e3:.0f} mm: "
+                    f"{PENETRATION_CAUSES[key]}{soft}")
     return STATUS_OK
 
 
@@ -191,7 +200,7 @@ def rows(params_batch, metrics_batch, defaults: dict | None = None) -> pd.DataFr
         sec = np.asarray(mb["fracture_section"]).reshape(n).astype(int)
         data["fracture_section"] = np.array([SECTIONS[i] if i >= 0 else "" for i in sec], dtype=object)
     df = pd.DataFrame(data)
-    fields = [f for f in STIFF_INPUTS + ("speed",) if hasattr(pb, f)]
+    fields = STIFF_INPUTS + ("speed",)
     given = {f: np.broadcast_to(np.asarray(getattr(pb, f), dtype=float).reshape(-1), (n,)) for f in fields}
     df["status"] = [status_of({k: float(np.asarray(v)[i]) for k, v in mb.items()},
                               {f: float(given[f][i]) for f in fields}, defaults) for i in range(n)]

@@ -60,7 +60,7 @@ def simulate(scenario: Scenario | None = None, params=None, **overrides) -> SimR
     p = params_from(scenario, params, overrides)
     batch = P.broadcast(p, 1)
     metrics, recs = chunks.run_blocks(scenario, batch)   # a block of the scenario's batched program: one compile
-    df = results.rows(batch, metrics, results.defaults_of(P.default_params(scenario.frontend, scenario.param_set)))
+    df = results.rows(batch, metrics, results.scenario_defaults(scenario.frontend, scenario.param_set))
     m = {k: float(v[0]) for k, v in metrics.items()}
     r = {k: v[0] for k, v in recs.items()}
     return SimResult(m, r, df.iloc[0])
