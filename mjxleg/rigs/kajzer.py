@@ -55,8 +55,7 @@ def _anthro(anthropometry: str):
 def base_params(**overrides) -> P.Params:
     """Params of the rig common to both set-ups: the 6.25 kg impactor and its contact curve, and no muscle tone in
     the knee (``knee_muscle_tone`` 0: the legs are PMHS specimens)."""
-    # the impactor is a front-end of its own: only the human entries of the parameter set apply; the legs are
-    # PMHS specimens, so the knee has no muscle tone
+    # the impactor is a front-end of its own: only the human entries of the parameter set apply
     p = P.default_params(scopes=("human",)).replace(vehicle_mass=float(C.KAJZER_IMPACTOR_MASS),
                                    bumper_curve=np.array(C.KAJZER_IMPACTOR_CURVE, dtype=float), knee_muscle_tone=0.0)
     return p.replace(**overrides) if overrides else p

@@ -356,7 +356,8 @@ def run(out_dir: Path, *, quick: bool = False) -> pd.DataFrame:
     out_dir.mkdir(parents=True, exist_ok=True)
     comp.to_csv(out_dir / "components.csv", index=False)
     ivar.to_csv(out_dir / "ivarsson2009_tests.csv", index=False)
-    pd.concat(curves, ignore_index=True).to_csv(out_dir / "curves_ivarsson2009.csv", index=False)
+    ivar_curves = pd.concat(curves, ignore_index=True)
+    ivar_curves.to_csv(out_dir / "curves_ivarsson2009.csv", index=False)
     bone_curves.to_csv(out_dir / "curves_bone_3pt.csv", index=False)
     knee_curves.to_csv(out_dir / "curves_knee_valgus.csv", index=False)
     lo, hi = ei_sourced_range()
@@ -370,8 +371,8 @@ def run(out_dir: Path, *, quick: bool = False) -> pd.DataFrame:
                        "193-372 mm^2 (VIVA+), outer radius ASSUMPTION constants.FEMUR_SHAFT_OUTER_RADIUS"))])
     params_table.to_csv(out_dir / "parameters.csv", index=False)
     (out_dir / f"{SET_NAME}.json").write_text(param_set_of(fit, fitted_tests, quick).to_json())
-    _figures(out_dir, pd.concat(curves, ignore_index=True), ivar, knee_curves)
-    _corridor_figure(out_dir, pd.concat(curves, ignore_index=True), ivar, corridors,
+    _figures(out_dir, ivar_curves, ivar, knee_curves)
+    _corridor_figure(out_dir, ivar_curves, ivar, corridors,
                      {c["test"]: c["onset"] for c in cases})
     counted = comp[comp["counted"]]
     summary = pd.DataFrame([dict(

@@ -21,8 +21,8 @@ of seed 004 Tables A1 and A2 and to nothing else (``reference_rows``):
   forward-mode step of ``mjxleg.calibrate`` took 311 s to compile and over 9 minutes per step on 2 cores
   (2 cases x 2 starts x 5 tangents), where one batched call of the fit's 10 variants takes 0.3 s
   (docs/calibration.md);
-* sourced values stay as sourced: seed 002's ligament stiffness, lengths and pre-strain, condyle
-  stiffness, the anthropometry and the front-end heights.
+* sourced values stay as sourced: the knee's ligaments (``vivaplus``: the VIVA+ model's lengths, pretension and
+  stiffness), seed 002's condyle stiffness, the anthropometry and the front-end heights.
 
 Shapes 0 and 3 are not fitted: they take the same characteristics (the shared structure stiffness
 above) at their own heights (``constants.FRONTENDS``).
