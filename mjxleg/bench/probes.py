@@ -281,20 +281,24 @@ def _cold_probe(spec: dict) -> dict:
         lambda name, **kw: compiles.append(name) if name == "/jax/compilation_cache/compile_requests_use_cache"
         else None)
     out = dict(cold_import_s=t_import, cold_simulate_s=t_sim)
+
+    def obtained() -> tuple[int, int]:   # programs (traced or loaded) and executables so far in this process
+        return tracecache.STATS["traced"] + tracecache.STATS["loaded"], len(compiles)
+
     for n in (8, 20):
-        before, nc = tracecache.STATS["traced"] + tracecache.STATS["loaded"], len(compiles)
+        programs, executables = obtained()
         t = time.perf_counter()
         mjxleg.sweep(sc, {"butt_mass": np.linspace(0.0, 7.0, n)}, progress=False)
         out[f"sweep_{n}_s"] = time.perf_counter() - t
-        out[f"sweep_{n}_programs"] = tracecache.STATS["traced"] + tracecache.STATS["loaded"] - before
-        out[f"sweep_{n}_executables"] = len(compiles) - nc
+        out[f"sweep_{n}_programs"] = obtained()[0] - programs
+        out[f"sweep_{n}_executables"] = obtained()[1] - executables
     out["recompile_on_new_batch_size"] = bool(out["sweep_20_programs"] or out["sweep_20_executables"])
-    before, nc = tracecache.STATS["traced"] + tracecache.STATS["loaded"], len(compiles)
+    programs, executables = obtained()
     runs, _ = timed_calls(lambda: mjxleg.simulate(sc, butt_mass=3.0), REPEATS)
     out["warm_simulate_s"] = float(np.median(runs))          # a simulate after the sweeps: one padded block
     out["warm_simulate_runs_s"] = runs
-    out["simulate_after_sweep_programs"] = tracecache.STATS["traced"] + tracecache.STATS["loaded"] - before
-    out["simulate_after_sweep_executables"] = len(compiles) - nc
+    out["simulate_after_sweep_programs"] = obtained()[0] - programs
+    out["simulate_after_sweep_executables"] = obtained()[1] - executables
     return out
 
 
