@@ -12,8 +12,8 @@ import pytest
 import mjxleg
 from mjxleg import rollout
 
-RTOL = 1e-3   # sweep row vs simulate row: float32, batched vs unbatched XLA programs sum in another order
-              # (measured: max relative difference 5.1e-5, the unfiltered tibia acceleration)
+RTOL = 1e-3   # sweep row vs simulate row: float32; measured 0 since simulate runs a block of the sweep's program
+              # (5.1e-5, the unfiltered tibia acceleration, when simulate ran unbatched); kept as it was
 ATOL = 1e-3   # in each column's unit (mm, N m, kN, g, deg, %): float32 noise on near-zero values
 LOOP_EVERY = 4  # the rows compared with a loop over simulate(): 16 of the 64, 8 in each chunk
 
@@ -37,7 +37,7 @@ def test_sweep_equals_loop_and_does_not_recompile(short_scenario, grid, programs
     np.testing.assert_allclose(df["butt_mass_kg"], grid["butt_mass"], rtol=1e-6)
 
     cols = [c for c in df.columns if c.endswith(("_Nm", "_mm", "_kN", "_g", "_deg", "_pct"))]
-    # every 4th row of both chunks through the unbatched simulate() (against the sweep's fenced, batched program)
+    # every 4th row of both chunks through simulate(), which runs each as a padded block of the sweep's program
     rows = np.arange(0, len(grid), LOOP_EVERY)
     with programs() as n:   # simulate after a sweep (chunks of 32) on the same Scenario: its program, nothing new
         loop = pd.DataFrame([mjxleg.simulate(sc, grid.iloc[i].to_dict()).row for i in rows])
