@@ -323,6 +323,12 @@ FRICTION_VEL_EPS = _c(0.01, "m/s", "ASSUMPTION: regularisation speed of Coulomb 
 # --------------------------------------------------------------------------
 VEHICLE_MASS = _c(1400.0, "kg", "seed 004 (Ma et al. 2020): 1400 kg vehicle")
 IMPACT_SPEED = _c(40.0 / 3.6, "m/s", "seed 004 Sec. 2.3 and EEVC WG17: 40 km/h")
+MAX_IMPACT_SPEED = _c(
+    60.0 / 3.6, "m/s", "ASSUMPTION (the declared domain, issue 35): 60 km/h, 1.5 x the 40 km/h of the references "
+    "(seeds 002 and 004, Kajzer 20-40 km/h, Bunketorp 31 km/h, EEVC WG17 / Euro NCAP 40 km/h). Our front-end "
+    "curves are tabulated to 120 mm and never bottom out: the default Shapes 0-3 crush 140-225 mm at 60 km/h in the "
+    "isolated limb and Shape 0 passes MAX_FRONTEND_PENETRATION at 80 km/h (docs/performance.md#stability-over-the-"
+    "declared-ranges)")
 CAR_LEG_FRICTION = _c(0.3, "1", "ASSUMPTION: car-front to leg friction commonly taken as 0.3")
 FRONTEND_DAMPING = _c(100.0, "N s/m", "ASSUMPTION: small viscous term on each front-end characteristic")
 FRONTEND_ELASTIC_FRACTION = _c(

@@ -42,7 +42,7 @@ def test_simulate_nan_speed():
     with pytest.raises(ParamError) as e:
         mjxleg.simulate(Scenario(), speed=float("nan"))
     msg = str(e.value)
-    assert "speed" in msg and "finite" in msg and "(0, 30] m/s" in msg
+    assert "speed" in msg and "finite" in msg and "(0, 16.6667] m/s" in msg
 
 
 def test_simulate_unknown_parameter():

@@ -110,7 +110,7 @@ BAD = [
                                                      'method = "halton"\nn = 8'), 7, ["halton", "lhs, sobol"]),
     ("range-above-limit", edit(6, "[sampling]").replace(
         "butt_mass = [0.0, 2.0, 4.0]\nbumper_height = [0.45, 0.50]",
-        'method = "lhs"\nn = 8\n[sampling.ranges]\nspeed = [5.0, 50.0]'), 10, ["speed", "50", "(0, 30] m/s"]),
+        'method = "lhs"\nn = 8\n[sampling.ranges]\nspeed = [5.0, 50.0]'), 10, ["speed", "50", "(0, 16.6667] m/s"]),
     ("record-every-too-large", GOOD + "record_every = 1000\n", 13, ["record_every", "1000", "[1, 50]"]),
 ]
 

@@ -40,7 +40,7 @@ def test_good_overrides_are_applied():
 
 # The documented ranges (mjxleg/model/params.py RANGES), written out by hand: (low, high, unit, ends inclusive).
 DOCUMENTED_RANGES = {"butt_mass": (0.0, 60.0, "kg", True), "lig_stiffness_scale": (0.05, 20.0, "1", True),
-                     "speed": (0.0, 30.0, "m/s", False), "lig_rupture_strain": (0.01, 2.0, "1", True)}
+                     "speed": (0.0, 60.0 / 3.6, "m/s", False), "lig_rupture_strain": (0.01, 2.0, "1", True)}
 OUTSIDE = 1e-6   # relative step just outside a range end
 
 
@@ -75,7 +75,7 @@ def test_every_closed_end_is_accepted_as_float32(name):
 
 
 def test_good_batched_arrays_pass():
-    make_params({"butt_mass": np.array([0.0, 2.0, 7.0]), "speed": np.array([5.0, 11.1, 20.0])})
+    make_params({"butt_mass": np.array([0.0, 2.0, 7.0]), "speed": np.array([5.0, 11.1, 16.0])})
     validate(broadcast(default_params(), 4))
     validate(stack([default_params("shape0"), default_params("shape3")]), hip_height=US_HIP)
 
@@ -90,17 +90,17 @@ def test_negative_butt_mass():
 
 
 def test_nan_speed():
-    with pytest.raises(ParamError, match=r"speed.*finite.*\(0, 30\] m/s"):
+    with pytest.raises(ParamError, match=r"speed.*finite.*\(0, 16.6667\] m/s"):
         make_params({"speed": float("nan")})
 
 
 def test_infinite_speed():
-    with pytest.raises(ParamError, match=r"speed.*finite.*\(0, 30\] m/s"):
+    with pytest.raises(ParamError, match=r"speed.*finite.*\(0, 16.6667\] m/s"):
         make_params({"speed": float("inf")})
 
 
 def test_zero_speed_excluded():
-    with pytest.raises(ParamError, match=r"speed = 0 .*\(0, 30\] m/s"):
+    with pytest.raises(ParamError, match=r"speed = 0 .*\(0, 16.6667\] m/s"):
         make_params({"speed": 0.0})
 
 
@@ -203,7 +203,7 @@ def test_one_nan_element_in_2d_array_raises():
 def test_stacked_rows_with_one_bad_row_raise():
     good = default_params()
     bad = good.replace(speed=40.0)            # replace does not validate; validate must catch it
-    with pytest.raises(ParamError, match=r"speed = 40 m/s.*\(0, 30\] m/s"):
+    with pytest.raises(ParamError, match=r"speed = 40 m/s.*\(0, 16.6667\] m/s"):
         validate(stack([good, good, bad]))
 
 

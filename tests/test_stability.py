@@ -1,11 +1,12 @@
 """Issue 35, point 5: a random sweep over the declared ranges of the isolated limb's inputs (``sweeps.explore``).
 
 Reference: the declared ranges themselves (``params.RANGES``), drawn as ``explore.random_plan`` draws them (fixed
-seed 0), 256 variants, the isolated limb into Shape 1 at the default timestep.  Tolerances: at most
-``MAX_NUMERICAL`` of the variants end ``nan`` or ``exploded`` (the integration failing), and every variant that is
-not ``ok`` names its cause and a remedy in its status.  The share that ends ``ok`` is printed, not asserted: the
-rest end ``penetration`` where a front-end scaled down to x0.01-x0.1 meets a 20-30 m/s impact, a flag of the
-answer, not of the integration (docs/performance.md#stability-over-the-declared-ranges)."""
+seed 0), 256 variants, the isolated limb into Shape 1 at the default timestep.  Tolerances: at least ``MIN_OK`` of
+the variants end ``ok`` (issue 35's goal), at most ``MAX_NUMERICAL`` end ``nan`` or ``exploded`` (the integration
+failing), and every variant that is not ``ok`` names its cause and a remedy in its status.  Measured: 238 of 256
+``ok`` on seed 0 (93 %); the other 18 are ``penetration`` (17 a front-end part scaled to x0.01-x0.11 at 37-60 km/h,
+1 the condyles), flags of the answer, not of the integration
+(docs/performance.md#stability-over-the-declared-ranges)."""
 
 import numpy as np
 import pytest
@@ -15,7 +16,8 @@ from mjxleg.sweeps import explore
 
 N_VARIANTS = 256
 SEED = 0
-MAX_NUMERICAL = 0.02     # at most 2 % nan or exploded (measured: 1 of 256, seed 0)
+MIN_OK = 0.90            # issue 35, acceptance 5 (measured: 238 of 256, seed 0)
+MAX_NUMERICAL = 0.02     # at most 2 % nan or exploded (measured: 0 of 256, seed 0)
 REMEDIES = ("try ", "raise ", "lower ")
 
 
@@ -29,6 +31,7 @@ def test_random_sweep_over_the_declared_ranges():
     numerical = kind.isin(["nan", "exploded"]).mean()
     print(f"random sweep, {N_VARIANTS} variants: " + ", ".join(f"{k} {v}" for k, v in kind.value_counts().items()))
     assert numerical <= MAX_NUMERICAL, df.loc[kind.isin(["nan", "exploded"]), "status"].tolist()
+    assert (kind == "ok").mean() >= MIN_OK, kind.value_counts().to_dict()
     failed = df.loc[kind != "ok", "status"]
     assert all(any(r in s for r in REMEDIES) for s in failed), failed.tolist()
 

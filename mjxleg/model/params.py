@@ -100,7 +100,10 @@ SCALAR_FIELDS = tuple(f for f in FIELDS if f not in CURVE_FIELDS)
 # checked against the scenario's anthropometry in ``validate``.
 RANGES: Mapping[str, tuple] = {
     "butt_mass": (0.0, 60.0, "kg", True),
-    "speed": (0.0, 30.0, "m/s", False),
+    # 60 km/h (constants.MAX_IMPACT_SPEED): beyond it our front-ends, which never bottom out, let the limb through
+    # (max_frontend_penetration > 250 mm): Shape 0 at its defaults at 80 km/h; 75 of the 130 variants above 60 km/h
+    # of a random sweep up to 108 km/h (issue 35)
+    "speed": (0.0, float(C.MAX_IMPACT_SPEED), "m/s", False),
     "vehicle_mass": (1.0, 1e5, "kg", True),  # 6.25 kg Kajzer impactor to a truck
     "bumper_height": (0.05, 1.5, "m", True),
     "ble_height": (0.05, 1.5, "m", True),
