@@ -72,6 +72,17 @@ def test_pick_timestep_takes_the_largest_within_tolerance():
     assert pick_timestep({1e-4: 0.02, 5e-5: 0.011}, 0.01) == (5e-5, False)   # none: the smallest, flagged
 
 
+def test_reference_check_compares_the_reference_and_every_candidate_with_the_finer_run():
+    """Reference: the relative errors written out by hand (exact); ``prefix`` names native's keys."""
+    finer = {"m": [100.0, 200.0]}
+    ref = {"m": [101.0, 200.0]}                        # the 25 us run: 1 % from the finer run
+    runs = {1e-4: {"m": [98.0, 204.0]}, 5e-5: {"m": [100.5, 200.0]}}
+    out = bench.reference_check(runs, ref, finer, prefix="native_")
+    assert out["native_fine_vs_finer_max_relerr"] == pytest.approx(0.01)
+    assert out["native_fine_vs_finer_worst_metric"] == "m"
+    assert out["native_relerr_vs_finer_by_timestep"] == {"0.0001": pytest.approx(0.02), "5e-05": pytest.approx(0.005)}
+
+
 def test_native_metrics_are_the_hinge_moments_and_ligament_elongations(native):
     """``native_metrics`` (``mujoco.rollout`` and sensors) against a plain ``mj_step`` loop on the same
     model, reading ``qpos`` and ``ten_length``: the peak of stiffness x angle of each bending hinge and the

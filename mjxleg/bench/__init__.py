@@ -30,7 +30,9 @@ timestep, buttock mass cycling 0-7 kg over the variants) and written to ``DIR/be
   timed at, the largest of ``OUR_TIMESTEPS`` whose peak metrics stay within 1 % of our own 25 µs run
   (``max_relerr_vs_fine``, ``relerr_by_timestep``, ``within_tol``); ``native_timestep_s`` and
   ``native_max_relerr_vs_fine`` the same for native MuJoCo C over ``NATIVE_TIMESTEPS`` (its peak metrics
-  from sensors, ``native.native_metrics``);
+  from sensors, ``native.native_metrics``); each side's reference checked against its own run at
+  ``common.REFERENCE_CHECK_TIMESTEP`` (6.25 µs): ``fine_vs_finer_max_relerr`` and
+  ``relerr_vs_finer_by_timestep`` (every candidate against the finer run), ``native_``-prefixed for native;
 - ``calib_step_s`` and ``calib_compile_s``: one step of the seed-004 full-body fit and the compile
   before it, in a fresh process with empty caches (``probes.calibration_step``), with ``calib_batch``;
 - ``cold_readme_example_s``: a fresh interpreter with empty caches runs the README's Python example end to end
@@ -63,6 +65,7 @@ from mjxleg.bench.common import (
     NATIVE_TIMESTEPS,
     OUR_TIMESTEPS,
     PAIRS,
+    REFERENCE_CHECK_TIMESTEP,
     REPEATS,
     RSS_VARIANTS,
     SIZES,
@@ -80,6 +83,7 @@ from mjxleg.bench.probes import (
     cold_simulate,
     gradients,
     profile,
+    reference_check,
     startup,
     study_metrics,
     versions,
@@ -87,12 +91,11 @@ from mjxleg.bench.probes import (
 from mjxleg.bench.workers import first_run_workers, forward_in_process, forward_workers, peak_rss_mb
 
 __all__ = ["ACCURACY_TOL", "CHUNK", "FINE_TIMESTEP", "GRAD_BATCH", "GROWTH", "MASSES", "NATIVE_TIMESTEPS",
-           "OUR_TIMESTEPS", "PAIRS", "REPEATS", "RSS_VARIANTS", "SIZES", "accuracy", "calibration_step",
-           "cold_readme_example", "cold_simulate", "first_run_workers", "forward_in_process", "forward_workers",
-           "gradients",
-           "max_relerr", "native_accuracy", "native_metrics", "native_models", "native_run", "peak_rss_mb",
-           "plot", "print_table", "profile", "run", "scenario", "startup", "study_metrics", "variant_params",
-           "versions"]
+           "OUR_TIMESTEPS", "PAIRS", "REFERENCE_CHECK_TIMESTEP", "REPEATS", "RSS_VARIANTS", "SIZES", "accuracy",
+           "calibration_step", "cold_readme_example", "cold_simulate", "first_run_workers", "forward_in_process",
+           "forward_workers", "gradients", "max_relerr", "native_accuracy", "native_metrics", "native_models",
+           "native_run", "peak_rss_mb", "plot", "print_table", "profile", "reference_check", "run", "scenario",
+           "startup", "study_metrics", "variant_params", "versions"]
 
 
 def run(out_dir: str | Path, *, sizes=SIZES, growth=GROWTH, growth_max: int = max(GROWTH),
@@ -117,9 +120,11 @@ def run(out_dir: str | Path, *, sizes=SIZES, growth=GROWTH, growth_max: int = ma
                      versions=versions())
     t_all = time.perf_counter()
     # equal accuracy first: it picks the timestep each side is timed at
-    log(f"accuracy: ours at {OUR_TIMESTEPS} s against {FINE_TIMESTEP} s, float64, halved timestep")
+    log(f"accuracy: ours at {OUR_TIMESTEPS} s against {FINE_TIMESTEP} s (checked at {REFERENCE_CHECK_TIMESTEP} s), "
+        "float64, halved timestep")
     res.update(accuracy(duration=duration))
-    log(f"accuracy: native MuJoCo C at {NATIVE_TIMESTEPS} s against {FINE_TIMESTEP} s")
+    log(f"accuracy: native MuJoCo C at {NATIVE_TIMESTEPS} s against {FINE_TIMESTEP} s "
+        f"(checked at {REFERENCE_CHECK_TIMESTEP} s)")
     acc_native = native_accuracy(sc)
     res.update({k: v for k, v in acc_native.items() if k != "native_fine_metrics"})
     kw = {} if duration is None else {"duration": duration}
@@ -247,8 +252,12 @@ def print_table(res: dict) -> None:
             ("dt halving, max rel. err", res.get("dt_halving_max_relerr")),
             ("our timestep, s", res.get("timestep_s")),
             (f"  max rel. err against our {FINE_TIMESTEP:g} s run", res.get("max_relerr_vs_fine")),
+            (f"  our {FINE_TIMESTEP:g} s run against our {REFERENCE_CHECK_TIMESTEP:g} s run",
+             res.get("fine_vs_finer_max_relerr")),
             ("native timestep, s", res.get("native_timestep_s")),
             (f"  max rel. err against native's {FINE_TIMESTEP:g} s run", res.get("native_max_relerr_vs_fine")),
+            (f"  native's {FINE_TIMESTEP:g} s run against its {REFERENCE_CHECK_TIMESTEP:g} s run",
+             res.get("native_fine_vs_finer_max_relerr")),
             ("calibration step (seed-004 full body), s", res.get("calib_step_s")),
             ("  its compile, empty caches, s", res.get("calib_compile_s")),
             ("mjxleg.simulate, new Scenario, empty caches, s", res.get("cold_simulate_s")),

@@ -21,6 +21,11 @@ MASSES = np.arange(0.0, 8.0)  # the default study's buttock masses (kg), cycled 
 # its candidate timesteps that meets it.  Ours: the studies run at constants.DEFAULT_TIMESTEP (1e-4 s); the
 # explicit step stays stable up to 2e-4 s, so the candidates reach that far, each checked against the 1 %
 FINE_TIMESTEP = 25e-6        # s
+# the reference checked in turn: each sides run at FINE_TIMESTEP against its own run at this step.  Both
+# integrators are first order: on the vivaplus knee our 25 us run is 0.99 % and natives 1.38 % from their
+# 6.25 us runs (docs/performance.md#is-the-reference-converged), so "within 1 % of the 25 us run" is not
+# "within 1 % of the converged answer"; the bench reports every candidate against both references
+REFERENCE_CHECK_TIMESTEP = FINE_TIMESTEP / 4   # s
 ACCURACY_TOL = 0.01
 OUR_TIMESTEPS = (2e-4, 1.5e-4, 1.25e-4, 1e-4, 5e-5)   # s, largest first
 # native: 500, 200 and 100 µs as the speed goal names them, and 50 µs, so that a native model which needs a

@@ -18,6 +18,7 @@ from mjxleg.bench.common import (
     FINE_TIMESTEP,
     MASSES,
     NATIVE_TIMESTEPS,
+    REFERENCE_CHECK_TIMESTEP,
     cores,
     max_relerr,
     pick_timestep,
@@ -197,17 +198,23 @@ def native_metrics(sc, timestep: float, built=None) -> dict:
     return {k: v.tolist() for k, v in out.items()}
 
 
-def native_accuracy(sc, candidates=NATIVE_TIMESTEPS, fine: float = FINE_TIMESTEP, tol: float = ACCURACY_TOL) -> dict:
+def native_accuracy(sc, candidates=NATIVE_TIMESTEPS, fine: float = FINE_TIMESTEP, tol: float = ACCURACY_TOL,
+                    finer: float = REFERENCE_CHECK_TIMESTEP) -> dict:
     """Each candidate timestep's largest relative change of the native peak metrics against the native
     run at ``fine``, and the largest candidate within ``tol`` (``native_timestep_s``; the smallest
-    candidate, with ``native_within_tol`` False, when none is)."""
+    candidate, with ``native_within_tol`` False, when none is); the reference checked against a native run at
+    ``finer`` (``probes.reference_check``, keys prefixed ``native_``)."""
+    from mjxleg.bench.probes import reference_check
+
     built = native_models(sc, sensors=True)
     ref = native_metrics(sc, fine, built)
     floor = {k: NATIVE_FLOOR_MOMENT_NM if k.endswith("_Nm") else NATIVE_FLOOR_ELONGATION_MM for k in ref}
-    errors, worst = {}, {}
+    errors, worst, runs = {}, {}, {}
     for dt in candidates:
-        errors[dt], worst[dt] = max_relerr(native_metrics(sc, dt, built), ref, floor)
+        runs[dt] = native_metrics(sc, dt, built)
+        errors[dt], worst[dt] = max_relerr(runs[dt], ref, floor)
     dt, ok = pick_timestep(errors, tol)
+    check = reference_check(runs, ref, native_metrics(sc, finer, built), floor, prefix="native_")
     return dict(native_timestep_s=dt, native_max_relerr_vs_fine=errors[dt], native_worst_metric=worst[dt],
                 native_within_tol=ok, native_relerr_by_timestep={str(k): v for k, v in errors.items()},
-                native_fine_metrics=ref)
+                native_fine_metrics=ref, **check)

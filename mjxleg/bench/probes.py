@@ -22,6 +22,7 @@ from mjxleg.bench.common import (
     FINE_TIMESTEP,
     GRAD_BATCH,
     OUR_TIMESTEPS,
+    REFERENCE_CHECK_TIMESTEP,
     REPEATS,
     max_relerr,
     pick_timestep,
@@ -162,12 +163,21 @@ def _metrics_probe(spec: dict) -> dict:
     return {c: df[c].tolist() for c in published.SEED004_METRICS}
 
 
+def reference_check(runs: dict, ref: dict, finer: dict, floor: dict | None = None, prefix: str = "") -> dict:
+    """How converged the reference is: the ``fine`` run ``ref`` against a run at ``finer`` steps
+    (``<prefix>fine_vs_finer_max_relerr`` and its worst metric), and every candidate of ``runs`` (timestep ->
+    metrics) against ``finer`` (``<prefix>relerr_vs_finer_by_timestep``)."""
+    e, w = max_relerr(ref, finer, floor)
+    return {f"{prefix}fine_vs_finer_max_relerr": e, f"{prefix}fine_vs_finer_worst_metric": w,
+            f"{prefix}relerr_vs_finer_by_timestep": {str(dt): max_relerr(m, finer, floor)[0] for dt, m in runs.items()}}
+
+
 def accuracy(candidates=OUR_TIMESTEPS, fine: float = FINE_TIMESTEP, tol: float = ACCURACY_TOL,
-             duration: float | None = None) -> dict:
+             duration: float | None = None, finer: float = REFERENCE_CHECK_TIMESTEP) -> dict:
     """Our side of "equal accuracy": each candidate timestep's largest relative change of the study's peak
     metrics against our run at ``fine`` (``max_relerr_vs_fine`` at the chosen ``timestep_s``, the largest
-    candidate within ``tol``), and, at the default timestep, float32 against float64 and the change when
-    the timestep is halved."""
+    candidate within ``tol``), the reference checked against a run at ``finer`` (:func:`reference_check`),
+    and, at the default timestep, float32 against float64 and the change when the timestep is halved."""
     from mjxleg import constants as C
 
     default = float(C.DEFAULT_TIMESTEP)
@@ -177,12 +187,13 @@ def accuracy(candidates=OUR_TIMESTEPS, fine: float = FINE_TIMESTEP, tol: float =
     for dt, m in runs.items():
         errors[dt], worst[dt] = max_relerr(m, ref)
     dt, ok = pick_timestep(errors, tol)
+    check = reference_check(runs, ref, study_metrics(False, finer, duration))
     f32 = runs[default] if default in runs else study_metrics(False, default, duration)
     half = runs[default / 2] if default / 2 in runs else study_metrics(False, default / 2, duration)
     e64, w64 = max_relerr(f32, study_metrics(True, default, duration))
     edt, wdt = max_relerr(f32, half)
     return dict(timestep_s=dt, max_relerr_vs_fine=errors[dt], worst_metric_vs_fine=worst[dt], within_tol=ok,
-                relerr_by_timestep={str(k): v for k, v in errors.items()}, fine_timestep_s=fine,
+                relerr_by_timestep={str(k): v for k, v in errors.items()}, fine_timestep_s=fine, **check,
                 float32_vs_float64_max_relerr=e64, float32_vs_float64_worst_metric=w64,
                 dt_halving_max_relerr=edt, dt_halving_worst_metric=wdt)
 
