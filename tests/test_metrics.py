@@ -27,13 +27,14 @@ def _close(actual, expected):
     np.testing.assert_allclose(np.asarray(actual, dtype=float), expected, rtol=F32_RTOL, atol=F32_ATOL)
 
 
-def _stream_peak_until_rupture(xs, damage):
-    """Feed as the rollout does: each step is gated by the damage of the step before it."""
-    peak = jnp.asarray(0.0)
+def _stream_peak_until_rupture(xs, damage, start=0.0):
+    """Feed as the rollout does: each step is gated by the mean of the damage before and after it."""
+    gated = running = jnp.asarray(start)
     for i, x in enumerate(xs):
-        d_prev = damage[i - 1] if i > 0 else 0.0
-        peak = M.update_peak_until_rupture(peak, jnp.asarray(x), jnp.asarray(d_prev))
-    return float(peak)
+        d_before = damage[i - 1] if i > 0 else 0.0
+        gated, running = M.update_peak_until_rupture(gated, running, jnp.asarray(x), jnp.asarray(d_before),
+                                                     jnp.asarray(damage[i]))
+    return float(gated)
 
 
 # ---------------------------------------------------------------------------
@@ -72,17 +73,27 @@ def test_peak_until_rupture_intact_tracks_max():
 
 def test_peak_until_rupture_ruptured_freezes():
     # start from a peak of 0.002 with damage 1: nothing larger is ever taken
-    peak = jnp.asarray(0.002)
+    gated, running = jnp.asarray(0.002), jnp.asarray(0.002)
     for x in (0.005, 0.010, 0.001):
-        peak = M.update_peak_until_rupture(peak, jnp.asarray(x), jnp.asarray(1.0))
-    # prev + (1 - 1) * max(x - prev, 0) = prev = 0.002
-    _close(peak, 0.002)
+        gated, running = M.update_peak_until_rupture(gated, running, jnp.asarray(x), jnp.asarray(1.0),
+                                                     jnp.asarray(1.0))
+    # gated + (1 - 1) * (rise of the running max) = 0.002
+    _close(gated, 0.002)
+    _close(running, 0.010)
 
 
 def test_peak_until_rupture_half_damage_takes_half_the_rise():
-    peak = M.update_peak_until_rupture(jnp.asarray(0.002), jnp.asarray(0.006), jnp.asarray(0.5))
+    gated, _ = M.update_peak_until_rupture(jnp.asarray(0.002), jnp.asarray(0.002), jnp.asarray(0.006),
+                                           jnp.asarray(0.5), jnp.asarray(0.5))
     # 0.002 + (1 - 0.5) * (0.006 - 0.002) = 0.002 + 0.002 = 0.004
-    _close(peak, 0.004)
+    _close(gated, 0.004)
+
+
+def test_peak_until_rupture_measures_the_rise_of_the_running_max():
+    # damage 0 before and 0.5 after the first step (keep 0.75), 0.5 since; x falls back to 0.001 and rises to
+    # 0.003: the running max 0.004 is not passed, so nothing more is added (the form before issue 35 measured the
+    # rise from the gated value 0.003 and kept adding)
+    _close(_stream_peak_until_rupture([0.004, 0.001, 0.003], [0.5] * 3), 0.75 * 0.004)
 
 
 def test_peak_until_rupture_damage_step_matches_history():
@@ -90,21 +101,37 @@ def test_peak_until_rupture_damage_step_matches_history():
     xs = [0.001, 0.003, 0.002, 0.0025, 0.007, 0.009]
     k = 3
     damage = [0.0] * k + [1.0] * (len(xs) - k)
-    # streaming (gated by the previous step's damage): 0.001, 0.003, 0.003, 0.003 (step k counts), frozen
-    # history: max(x[:k + 1]) = max(0.001, 0.003, 0.002, 0.0025) = 0.003
+    # streaming: 0.001, 0.003, 0.003, 0.003 (no rise at step k), then frozen; history: max(x[:k]) = 0.003
     _close(_stream_peak_until_rupture(xs, damage), 0.003)
     _close(M.peak_until_rupture_of_history(np.array(xs), np.array(damage) >= 1.0), 0.003)
 
 
-def test_peak_until_rupture_step_value_at_rupture_counts():
-    # the rupture step k = 2 carries a new maximum, as a rising elongation does when it ruptures
+def test_peak_until_rupture_step_of_rupture_counts_half_its_rise():
+    # the rupture step k = 2 carries a new maximum, as a rising elongation does when it ruptures: the rupture lies
+    # within the step, and the trapezoid takes half the rise, 0.002 + 0.5 * (0.004 - 0.002) = 0.003
     xs = [0.001, 0.002, 0.004, 0.006]
     k = 2
     damage = [0.0] * k + [1.0] * (len(xs) - k)
     history = M.peak_until_rupture_of_history(np.array(xs), np.array(damage) >= 1.0)
-    # history: max(0.001, 0.002, 0.004) = 0.004 (the value at k); streaming counts step k too
-    _close(history, 0.004)
+    _close(history, 0.003)
     _close(_stream_peak_until_rupture(xs, damage), history)
+
+
+@pytest.mark.parametrize("nstep", [50, 200, 800])
+def test_peak_until_rupture_converges_to_the_threshold_through_a_sigmoid(nstep):
+    """A linear rise x = 0 .. 2 x_s through the mask d = sigmoid((x - x_s) / w).  Reference: the exact
+    integral of (1 - d) dx over it, x_s (the sigmoid is odd about x_s); tolerance: the trapezoid's error bound
+    (b - a) h^2 max|d''| / 12 with max|d''| = 1 / (6 sqrt(3) w^2), plus float32 rounding of the nstep additions.
+    The form before issue 35 exceeded x_s by about w log(nstep w / x_s) and grew with nstep."""
+    import math
+
+    xs_, w = 0.02, 0.0002
+    x = np.linspace(0.0, 2 * xs_, nstep + 1)
+    d = 1.0 / (1.0 + np.exp(-(x - xs_) / w))
+    got = _stream_peak_until_rupture(x[1:], d[1:], start=0.0)   # d(0) = 4e-44: the helper's first 0 is exact
+    h = x[1] - x[0]
+    bound = 2 * xs_ * h * h / (12 * 6 * math.sqrt(3) * w * w) + nstep * 1e-7 * xs_
+    assert abs(got - xs_) <= bound, (got, xs_, bound)
 
 
 # ---------------------------------------------------------------------------

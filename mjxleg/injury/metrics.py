@@ -19,16 +19,30 @@ def update_peak(prev, x):
     return jnp.maximum(prev, jnp.abs(x))
 
 
-def update_peak_until_rupture(prev, x, damage):
-    """Running peak of ``x`` that stops growing once the ligament has ruptured.
+def update_peak_until_rupture(gated, running_max, x, damage_before, damage_after):
+    """Running peak of ``x`` that stops growing once the ligament has ruptured: ``(gated, running_max)``.
 
     Seed 004 reads ligament elongation "at the time of rupture occurring or maximum value
-    (ligament not rupture)".  With the smooth damage mask ``d`` in [0, 1] the peak grows by
-    ``(1 - d) * max(x - prev, 0)``: the maximum while intact (d = 0), frozen after rupture (d = 1).
-    Pass the damage of the *previous* step, so that the value at the rupture step itself counts
-    (as ``peak_until_rupture_of_history`` does).
+    (ligament not rupture)".  With the smooth damage mask ``d`` in [0, 1] this is the Stieltjes sum
+    ``integral (1 - d) dM`` over the rise of the true running maximum ``M`` of ``x``: each step adds
+    ``(1 - d) * (M_new - M_old)`` with ``d`` the mean of the damage before and after the step (the trapezoid
+    rule).  It is the maximum while intact (d = 0), frozen after rupture (d = 1), the elongation at the
+    threshold when a sigmoid mask is crossed, and a rupture step with a sharp mask counts half its rise (the
+    rupture lies within the step; ``peak_until_rupture_of_history`` does the same).
+
+    The form before issue 35's second pass added ``(1 - d_before) * max(x - gated, 0)``, the rise measured from
+    the lagging gated value rather than from the running maximum: as the step shrinks it keeps tracking ``x``
+    deeper into the mask, so it grew like ``w log(1 / dt)`` (the study's MCL at rupture: 19.77, 19.78, 19.93,
+    20.13 mm at 150, 100, 25 and 6.25 us, where the threshold is 19.54 mm).  This form converges at second order
+    (``tests/test_metrics.py``).
+
+    Args:
+      gated: the peak so far; ``running_max``: the maximum of ``x`` so far (both start at the initial value).
+      x: this step's value; ``damage_before``/``damage_after``: the mask before and after this step.
     """
-    return prev + (1.0 - damage) * jnp.maximum(x - prev, 0.0)
+    new_max = jnp.maximum(running_max, x)
+    keep = 1.0 - 0.5 * (damage_before + damage_after)
+    return gated + keep * (new_max - running_max), new_max
 
 
 def update_rupture_time(prev, peak_strain, rupture_strain, t):
@@ -137,11 +151,15 @@ def strain_at_rupture_or_max(l_init, elongation_peak, rest_length):
 
 # ---- the same definitions on recorded histories (numpy) --------------------------------------
 def peak_until_rupture_of_history(x: np.ndarray, ruptured: np.ndarray) -> float:
-    """Max of ``x`` up to and including the first step where ``ruptured`` is true (or overall)."""
+    """Max of ``x`` up to the first step ``k`` where ``ruptured`` is true, with half the rise of step ``k``
+    (the rupture lies within it: ``update_peak_until_rupture`` with a sharp mask); the overall max if never."""
     x = np.asarray(x, dtype=float)
     idx = np.flatnonzero(np.asarray(ruptured))
-    end = idx[0] + 1 if idx.size else len(x)
-    return float(np.max(x[:end]))
+    if not idx.size:
+        return float(np.max(x))
+    k = idx[0]
+    before = np.max(x[:k]) if k else x[0]
+    return float(before + 0.5 * (max(before, x[k]) - before))
 
 
 def rupture_time_of_history(t: np.ndarray, strain: np.ndarray, rupture_strain: float) -> float:

@@ -126,7 +126,8 @@ def initial_carry(lm: LegModel, sc: Scenario, m, p: Params) -> Carry:
     frac = None if sc.fracture == Fracture.NONE else fracture_lib.initial_state((len(lm.limbs), len(SECTIONS)), dtype)
     fs = ForceState(jnp.asarray(veh_x0, dtype), veh_v, jnp.zeros((3, len(lm.contact_body)), dtype), strain_all, frac)
     z = functools.partial(jnp.zeros, dtype=dtype)
-    peaks = dict(part_force=z(3), section_moment=z(7), lig_elongation=z(lm.nlig), lig_strain=strain0,
+    peaks = dict(part_force=z(3), section_moment=z(7), lig_elongation=z(lm.nlig), lig_elongation_max=z(lm.nlig),
+                 lig_strain=strain0,
                  condyle_force=z(2), tibia_accel=z(()), knee_shear=z(()), knee_bending=z(()),
                  max_speed=z(()), condyle_pen=z(()), fe_pen=z(()))
     ninf = -jnp.inf
@@ -217,11 +218,13 @@ def make_step(lm: LegModel, sc: Scenario, m, p: Params):
         elong = aux["lig_length"] - c.lig_l_init
         damage_prev = F.rupture_damage(c.fs.lig_peak_strain[0], p.lig_rupture_strain, p.damage_width)
         pk = c.peaks
+        # the rise of the running maximum, gated by the mean damage before and after this step
+        lig_el, lig_el_max = M.update_peak_until_rupture(pk["lig_elongation"], pk["lig_elongation_max"], elong,
+                                                         damage_prev, aux["lig_damage"])
         peaks = dict(
             part_force=M.update_peak(pk["part_force"], aux["part_force"]),
             section_moment=M.update_peak(pk["section_moment"], aux["section_moment"]),
-            # gated by the damage *before* this step, so the step at which rupture happens counts
-            lig_elongation=M.update_peak_until_rupture(pk["lig_elongation"], elong, damage_prev),
+            lig_elongation=lig_el, lig_elongation_max=lig_el_max,
             lig_strain=aux["struck_lig_peak_strain"],
             condyle_force=M.update_peak(pk["condyle_force"], aux["condyle_force"]),
             tibia_accel=M.update_peak(pk["tibia_accel"], acc_x),
