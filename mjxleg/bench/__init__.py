@@ -27,11 +27,11 @@ timestep, buttock mass cycling 0-7 kg over the variants) and written to ``DIR/be
   ``float32_vs_float64_max_relerr`` and ``dt_halving_max_relerr`` over the study's peak metrics,
   ``device_kind`` and ``versions``, and a ``profile`` of the step's most expensive XLA operations;
 - equal accuracy (``common.FINE_TIMESTEP``, ``common.ACCURACY_TOL``): ``timestep_s``, the timestep ours is
-  timed at, the largest of ``OUR_TIMESTEPS`` whose peak metrics stay within 1 % of our own 25 µs run
+  timed at, the largest of ``OUR_TIMESTEPS`` whose peak metrics stay within 1 % of our own 6.25 µs run
   (``max_relerr_vs_fine``, ``relerr_by_timestep``, ``within_tol``); ``native_timestep_s`` and
   ``native_max_relerr_vs_fine`` the same for native MuJoCo C over ``NATIVE_TIMESTEPS`` (its peak metrics
   from sensors, ``native.native_metrics``); each side's reference checked against its own run at
-  ``common.REFERENCE_CHECK_TIMESTEP`` (6.25 µs): ``fine_vs_finer_max_relerr`` and
+  ``common.REFERENCE_CHECK_TIMESTEP`` (3.125 µs): ``fine_vs_finer_max_relerr`` and
   ``relerr_vs_finer_by_timestep`` (every candidate against the finer run), ``native_``-prefixed for native;
 - ``calib_step_s`` and ``calib_compile_s``: one step of the seed-004 full-body fit and the compile
   before it, in a fresh process with empty caches (``probes.calibration_step``), with ``calib_batch``;
@@ -61,8 +61,8 @@ from mjxleg.bench.common import (
     GRAD_BATCH,
     GROWTH,
     MASSES,
-    NATIVE_TIMESTEP_ALSO,
     NATIVE_TIMESTEPS,
+    NATIVE_TIMESTEPS_ALSO,
     OUR_TIMESTEPS,
     PAIRS,
     REFERENCE_CHECK_TIMESTEP,
@@ -73,6 +73,7 @@ from mjxleg.bench.common import (
     log,
     max_relerr,
     scenario,
+    timestep_tag,
     variant_params,
 )
 from mjxleg.bench.native import native_accuracy, native_metrics, native_models, native_run
@@ -91,11 +92,11 @@ from mjxleg.bench.probes import (
 from mjxleg.bench.workers import first_run_workers, forward_in_process, forward_workers, peak_rss_mb
 
 __all__ = ["ACCURACY_TOL", "CHUNK", "FINE_TIMESTEP", "GRAD_BATCH", "GROWTH", "MASSES", "NATIVE_TIMESTEPS",
-           "OUR_TIMESTEPS", "PAIRS", "REFERENCE_CHECK_TIMESTEP", "REPEATS", "RSS_VARIANTS", "SIZES", "accuracy",
-           "calibration_step", "cold_readme_example", "cold_simulate", "first_run_workers", "forward_in_process",
-           "forward_workers", "gradients", "max_relerr", "native_accuracy", "native_metrics", "native_models",
-           "native_run", "peak_rss_mb", "plot", "print_table", "profile", "reference_check", "run", "scenario",
-           "startup", "study_metrics", "variant_params", "versions"]
+           "NATIVE_TIMESTEPS_ALSO", "OUR_TIMESTEPS", "PAIRS", "REFERENCE_CHECK_TIMESTEP", "REPEATS", "RSS_VARIANTS",
+           "SIZES", "accuracy", "calibration_step", "cold_readme_example", "cold_simulate", "first_run_workers",
+           "forward_in_process", "forward_workers", "gradients", "max_relerr", "native_accuracy", "native_metrics",
+           "native_models", "native_run", "peak_rss_mb", "plot", "print_table", "profile", "reference_check", "run",
+           "scenario", "startup", "study_metrics", "variant_params", "versions"]
 
 
 def run(out_dir: str | Path, *, sizes=SIZES, growth=GROWTH, growth_max: int = max(GROWTH),
@@ -165,15 +166,16 @@ def run(out_dir: str | Path, *, sizes=SIZES, growth=GROWTH, growth_max: int = ma
     for _ in range(npairs):
         ours = (forward_workers(kw, n_ref) if best_layout == "workers" else forward_in_process(sc, n_ref))
         nat = native_run(sc, n_ref, built=built, timestep=res["native_timestep_s"])
-        also = native_run(sc, n_ref, built=built, timestep=NATIVE_TIMESTEP_ALSO)
-        pairs.append(dict(mjxleg_sims_per_s=ours["sims_per_s"], mujoco_c_sims_per_s=nat["sims_per_s"],
-                          ratio=ours["sims_per_s"] / nat["sims_per_s"],
-                          mujoco_c_sims_per_s_at_1e_4=also["sims_per_s"],
-                          ratio_native_at_1e_4=ours["sims_per_s"] / also["sims_per_s"]))
+        pair = dict(mjxleg_sims_per_s=ours["sims_per_s"], mujoco_c_sims_per_s=nat["sims_per_s"],
+                    ratio=ours["sims_per_s"] / nat["sims_per_s"])
+        for dt in NATIVE_TIMESTEPS_ALSO:   # native at a named step, whatever its accuracy there
+            also = native_run(sc, n_ref, built=built, timestep=dt)
+            pair[f"mujoco_c_sims_per_s_at_{timestep_tag(dt)}"] = also["sims_per_s"]
+            pair[f"ratio_native_at_{timestep_tag(dt)}"] = ours["sims_per_s"] / also["sims_per_s"]
+        pairs.append(pair)
     res["pairs"] = pairs
     res["native"] = nat
-    for key in ("mjxleg_sims_per_s", "mujoco_c_sims_per_s", "ratio", "mujoco_c_sims_per_s_at_1e_4",
-                "ratio_native_at_1e_4"):
+    for key in pairs[0]:
         res[key] = float(np.median([pr[key] for pr in pairs]))
     log("cost growth")
     grow = {}
@@ -239,7 +241,8 @@ def plot(res: dict, path: Path) -> None:
 def print_table(res: dict) -> None:
     rows = [("forward sweep (best layout), sims/s", res.get("mjxleg_sims_per_s")),
             ("native MuJoCo C, sims/s", res.get("mujoco_c_sims_per_s")), ("ratio", res.get("ratio")),
-            ("  ratio with native at 1e-4 s", res.get("ratio_native_at_1e_4")),
+            *((f"  ratio with native at {dt:g} s", res.get(f"ratio_native_at_{timestep_tag(dt)}"))
+              for dt in NATIVE_TIMESTEPS_ALSO),
             ("compile, s", res.get("compile_s")), ("gradients/s, 1 variant", res.get("grad_per_s_1")),
             ("gradients/s, batch of 64, reverse mode", res.get(f"grad_per_s_{GRAD_BATCH}")),
             ("gradients/s, batch of 64, forward as calibrate", res.get(f"grad_forward_unbatched_per_s_{GRAD_BATCH}")),

@@ -19,19 +19,30 @@ MASSES = np.arange(0.0, 8.0)  # the default study's buttock masses (kg), cycled 
 # "equal accuracy" (the speed goal's definition): every peak metric of the default study within
 # ACCURACY_TOL relative of a run of the same model at FINE_TIMESTEP; each side is timed at the largest of
 # its candidate timesteps that meets it.  Ours: the studies run at constants.DEFAULT_TIMESTEP (1e-4 s); the
-# explicit step stays stable up to 2e-4 s, so the candidates reach that far, each checked against the 1 %
-FINE_TIMESTEP = 25e-6        # s
-# the reference checked in turn: each sides run at FINE_TIMESTEP against its own run at this step.  Both
-# integrators are first order: on the vivaplus knee our 25 us run is 0.99 % and natives 1.38 % from their
-# 6.25 us runs (docs/performance.md#is-the-reference-converged), so "within 1 % of the 25 us run" is not
-# "within 1 % of the converged answer"; the bench reports every candidate against both references
-REFERENCE_CHECK_TIMESTEP = FINE_TIMESTEP / 4   # s
+# explicit step stays stable up to 2e-4 s, so the candidates reach that far.  FINE_TIMESTEP was 25 us until
+# the reference check found native's 25 us run 1.38 % from its 6.25 us run (both integrators are first order;
+# ours was 0.99 % off through a ligament metric that diverged with the step, since mended):
+# docs/performance.md#is-the-reference-converged.  The reference is itself checked against a run at
+# REFERENCE_CHECK_TIMESTEP (``probes.reference_check``).
+FINE_TIMESTEP = 6.25e-6      # s
+REFERENCE_CHECK_TIMESTEP = FINE_TIMESTEP / 2   # s
 ACCURACY_TOL = 0.01
 OUR_TIMESTEPS = (2e-4, 1.5e-4, 1.25e-4, 1e-4, 5e-5)   # s, largest first
-# native: 500, 200 and 100 µs as the speed goal names them, and 50 µs, so that a native model which needs a
-# finer step than 100 µs for 1 % gets one (the ratio is also reported with native at 100 µs)
-NATIVE_TIMESTEPS = (5e-4, 2e-4, 1e-4, 5e-5)   # s, largest first
-NATIVE_TIMESTEP_ALSO = 1e-4                   # s: ``ratio_native_at_1e-4``
+# native: 500, 200 and 100 µs as the speed goal names them, and 50, 25 and 12.5 µs, so that a native model
+# which needs a finer step for 1 % gets one (the ratio is also reported with native at each of
+# NATIVE_TIMESTEPS_ALSO, whatever its accuracy there)
+NATIVE_TIMESTEPS = (5e-4, 2e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5)   # s, largest first
+NATIVE_TIMESTEPS_ALSO = (1e-4, 5e-5)                           # s: ``ratio_native_at_1e_4``, ``..._5e_5``
+
+
+def timestep_tag(dt: float) -> str:
+    """The key suffix of a timestep: ``1e_4`` for 1e-4 s, ``5e_5`` for 5e-5 s.
+
+    >>> timestep_tag(1e-4), timestep_tag(5e-5), timestep_tag(1.25e-5)
+    ('1e_4', '5e_5', '1.25e_5')
+    """
+    m, e = f"{dt:e}".split("e")
+    return f"{float(m):g}e_{-int(e)}"
 
 
 def core_ids() -> list[int]:
