@@ -234,7 +234,7 @@ def run(out_dir: Path, *, quick: bool = False) -> pd.DataFrame:
         t_ours = float(ours["mcl_rupture_ms"])
         fit_rows.append({"shape": s, "metric": "mcl_rupture_ms", "ours": t_ours, "seed": t_seed,
                          "relerr": (t_ours - t_seed) / t_seed, "fitted": True})
-        at_rup = mcl_elongation_at_rupture_mm()
+        at_rup = mcl_elongation_at_rupture_mm(s)
         fit_rows.append({"shape": s, "metric": "mcl_elongation_at_rupture_mm", "ours": at_rup,
                          "seed": float(full_ref.loc[s, "mcl_elongation_mm"]),
                          "relerr": (at_rup - float(full_ref.loc[s, "mcl_elongation_mm"]))
@@ -263,12 +263,21 @@ def run(out_dir: Path, *, quick: bool = False) -> pd.DataFrame:
     return fitdf
 
 
-def mcl_elongation_at_rupture_mm() -> float:
-    """Our MCL's elongation when it ruptures, as seed 004 reads its own (Sec. 4.1: at rupture): from its length
-    at rest in the knee (``1 + LIG_PRESTRAIN`` of the untensed length) to ``1 + lig_rupture_strain`` of it."""
-    lm = scenario().model()
-    rest = float(lm.ligaments.rest_length[list(lm.ligaments.names).index("AMCL")])
-    return 1e3 * rest * (float(C.LIG_RUPTURE_STRAIN) - float(C.LIG_PRESTRAIN))
+def mcl_elongation_at_rupture_mm(shape: str = "shape1") -> float:
+    """Our MCL's elongation when it reaches the rupture strain, as seed 004 reads its own (Sec. 4.1: at rupture):
+    from its length in the knee at t = 0 (the settled knee of the full body's initial state) to
+    ``1 + lig_rupture_strain`` of its rest length.  Until issue 35's second pass this took seed 002's 5 %
+    pre-elongation (``constants.LIG_PRESTRAIN``) for the initial strain and gave 17.5 mm; the ``vivaplus`` MCL
+    starts at 2.7 % in the settled knee (its pretension is 3.3 %), which gives 19.5 mm, what the rollout's
+    elongation at rupture reads."""
+    sc = scenario()
+    lm = sc.model()
+    p = case_params(shape)
+    m0 = rollout.base_model(lm, sc)
+    c0 = rollout.initial_carry(lm, sc, rollout.variant_model(lm, m0, p), p)
+    i = list(lm.ligaments.names).index("AMCL")
+    rest = float(lm.ligaments.rest_length[i])
+    return 1e3 * (rest * (1.0 + float(p.lig_rupture_strain)) - float(np.asarray(c0.lig_l_init)[i]))
 
 
 def predictions(iso: pd.DataFrame, fb: pd.DataFrame, tab: pd.DataFrame) -> pd.DataFrame:
