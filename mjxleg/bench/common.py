@@ -23,7 +23,7 @@ MASSES = np.arange(0.0, 8.0)  # the default study's buttock masses (kg), cycled 
 # the reference check found native's 25 us run 1.38 % from its 6.25 us run (both integrators are first order;
 # ours was 0.99 % off through a ligament metric that diverged with the step, since mended):
 # docs/performance.md#is-the-reference-converged.  The reference is itself checked against a run at
-# REFERENCE_CHECK_TIMESTEP (``probes.reference_check``).
+# REFERENCE_CHECK_TIMESTEP (:func:`reference_check`).
 FINE_TIMESTEP = 6.25e-6      # s
 REFERENCE_CHECK_TIMESTEP = FINE_TIMESTEP / 2   # s
 ACCURACY_TOL = 0.01
@@ -105,6 +105,15 @@ def max_relerr(a: dict, b: dict, floor: dict | None = None) -> tuple[float, str]
         if e > worst:
             worst, where = float(e), k
     return worst, where
+
+
+def reference_check(runs: dict, ref: dict, finer: dict, floor: dict | None = None, prefix: str = "") -> dict:
+    """How converged the reference is: the ``fine`` run ``ref`` against a run at ``finer`` steps
+    (``<prefix>fine_vs_finer_max_relerr`` and its worst metric), and every candidate of ``runs`` (timestep ->
+    metrics) against ``finer`` (``<prefix>relerr_vs_finer_by_timestep``); ``floor`` as :func:`max_relerr`'s."""
+    e, w = max_relerr(ref, finer, floor)
+    return {f"{prefix}fine_vs_finer_max_relerr": e, f"{prefix}fine_vs_finer_worst_metric": w,
+            f"{prefix}relerr_vs_finer_by_timestep": {str(dt): max_relerr(m, finer, floor)[0] for dt, m in runs.items()}}
 
 
 def pick_timestep(errors: dict, tol: float = ACCURACY_TOL) -> tuple[float, bool]:

@@ -22,6 +22,7 @@ from mjxleg.bench.common import (
     cores,
     max_relerr,
     pick_timestep,
+    reference_check,
     timed_calls,
 )
 
@@ -203,9 +204,7 @@ def native_accuracy(sc, candidates=NATIVE_TIMESTEPS, fine: float = FINE_TIMESTEP
     """Each candidate timestep's largest relative change of the native peak metrics against the native
     run at ``fine``, and the largest candidate within ``tol`` (``native_timestep_s``; the smallest
     candidate, with ``native_within_tol`` False, when none is); the reference checked against a native run at
-    ``finer`` (``probes.reference_check``, keys prefixed ``native_``)."""
-    from mjxleg.bench.probes import reference_check
-
+    ``finer`` (``common.reference_check``, keys prefixed ``native_``)."""
     built = native_models(sc, sensors=True)
     ref = native_metrics(sc, fine, built)
     floor = {k: NATIVE_FLOOR_MOMENT_NM if k.endswith("_Nm") else NATIVE_FLOOR_ELONGATION_MM for k in ref}

@@ -26,6 +26,7 @@ from mjxleg.bench.common import (
     REPEATS,
     max_relerr,
     pick_timestep,
+    reference_check,
     timed_calls,
     variant_params,
 )
@@ -163,20 +164,11 @@ def _metrics_probe(spec: dict) -> dict:
     return {c: df[c].tolist() for c in published.SEED004_METRICS}
 
 
-def reference_check(runs: dict, ref: dict, finer: dict, floor: dict | None = None, prefix: str = "") -> dict:
-    """How converged the reference is: the ``fine`` run ``ref`` against a run at ``finer`` steps
-    (``<prefix>fine_vs_finer_max_relerr`` and its worst metric), and every candidate of ``runs`` (timestep ->
-    metrics) against ``finer`` (``<prefix>relerr_vs_finer_by_timestep``)."""
-    e, w = max_relerr(ref, finer, floor)
-    return {f"{prefix}fine_vs_finer_max_relerr": e, f"{prefix}fine_vs_finer_worst_metric": w,
-            f"{prefix}relerr_vs_finer_by_timestep": {str(dt): max_relerr(m, finer, floor)[0] for dt, m in runs.items()}}
-
-
 def accuracy(candidates=OUR_TIMESTEPS, fine: float = FINE_TIMESTEP, tol: float = ACCURACY_TOL,
              duration: float | None = None, finer: float = REFERENCE_CHECK_TIMESTEP) -> dict:
     """Our side of "equal accuracy": each candidate timestep's largest relative change of the study's peak
     metrics against our run at ``fine`` (``max_relerr_vs_fine`` at the chosen ``timestep_s``, the largest
-    candidate within ``tol``), the reference checked against a run at ``finer`` (:func:`reference_check`),
+    candidate within ``tol``), the reference checked against a run at ``finer`` (``common.reference_check``),
     and, at the default timestep, float32 against float64 and the change when the timestep is halved."""
     from mjxleg import constants as C
 
