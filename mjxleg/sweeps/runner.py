@@ -24,7 +24,6 @@ def _status_key(s: str) -> str:
     return s.split(":")[0]
 
 
-
 def sweep(scenario: Scenario | None, grid, *, chunk_size: int | None = None, base: P.Params | None = None,
           out_dir: str | Path | None = None, progress: bool = True, client=None, collect: bool = True,
           config: dict | None = None) -> pd.DataFrame | None:
