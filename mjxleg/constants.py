@@ -257,6 +257,18 @@ FEMUR_SHAFT_OUTER_RADIUS = _c(
     "SAFER lays over it in the Ivarsson 2009 tests, constants.IVARSSON_FOAM_WIDTH)")
 BONE_DAMPING_RATIO = _c(0.05, "1", "ASSUMPTION: 5 % of critical damping of each bending hinge")
 
+# Flesh as wobbling masses (Scenario(flesh="wobbling"), model.build): each bone piece keeps the rigid share of
+# its mass and carries the rest on a lateral spring-damper (a slide along the piece's x, the impact direction).
+WOBBLING_MASS_FRACTION = _c(
+    0.5, "1", "Nigg & Herzog, Biomechanics of the Musculo-skeletal System (secondary, sources.md 'Flesh as wobbling "
+    "masses'): about half of the thigh's and the shank's mass is in the rigid part")
+WOBBLING_FREQUENCY = _c(
+    15.0, "Hz", "ASSUMPTION: natural frequency of each wobbling mass on its piece; soft-tissue vibrations of the "
+    "thigh and shank are reported at about 10-50 Hz, lower for relaxed muscle (no source in sources.md)")
+WOBBLING_DAMPING_RATIO = _c(
+    0.3, "1", "ASSUMPTION: damping ratio of each wobbling mass on its piece (soft-tissue vibrations die out within "
+    "a few cycles; no source in sources.md)")
+
 # Seed 000's fracturable joint (Sec. "Modelling fracturable joint", Figs. 2-3).  The force-duration
 # characteristic is Viano's (1977) femur criterion, F = 23.14 kN - 0.71 kN/ms * t for t < 20 ms, then
 # 8.9 kN (docs/references.md "Bone failure", marked *verify*): a force F breaks the bone after acting

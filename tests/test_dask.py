@@ -21,6 +21,11 @@ CONFIG = ROOT / "studies" / "configs" / "smoke.toml"   # 12 variants, 3 chunks o
 RTOL = 1e-5
 NAN_VARIANT = 5
 NAN_TIMESTEP = 2e-4   # s: the step at which NAN_VARIANT's x10 bone diverges (measured), the others do not
+# How the diverging variant is flagged: with rigid flesh it reached NaN within the 5 ms; with the wobbling flesh
+# (the default since issue 34) the runner's velocity guard catches it first and flags it "exploded" (measured).
+# Either flag is the runner's verdict on a run that diverged; what this module checks is that the row is
+# flagged the same way locally and on dask and that the rest of its chunk goes on.
+DIVERGED = ("nan", "exploded")
 
 
 def assert_same(a: pd.DataFrame, b: pd.DataFrame) -> None:
@@ -66,7 +71,7 @@ def test_local_cluster_equals_in_process(tmp_path):
 
     assert_same(local_nan, remote_nan)
     for df in (local_nan, remote_nan, mjxleg.load(tmp_path / "dask_nan")):
-        assert df["status"].iloc[NAN_VARIANT].startswith("nan"), df["status"].iloc[NAN_VARIANT]
+        assert df["status"].iloc[NAN_VARIANT].startswith(DIVERGED), df["status"].iloc[NAN_VARIANT]
         assert (df["status"].drop(index=NAN_VARIANT) == "ok").all()      # the rest of its chunk went on
     ok = local_nan.drop(index=NAN_VARIANT).reset_index(drop=True)
     ref = runner.sweep(nan_sc, cfg.plan, **kw).drop(index=NAN_VARIANT).reset_index(drop=True)   # the same step

@@ -1,5 +1,7 @@
 """The MJCF leg against its sources, and the JAX knee kinematics against MuJoCo's."""
 
+import re
+
 import jax.numpy as jnp
 import mujoco
 import numpy as np
@@ -8,7 +10,7 @@ import pytest
 import mjxleg
 from mjxleg import constants as C
 from mjxleg.model import build as model
-from mjxleg.model.vocabulary import Setup, Side
+from mjxleg.model.vocabulary import Flesh, Setup, Side
 from mjxleg.physics import knee, loads
 
 POSE_ATOL = 1e-6   # m / - : knee_pose against mj_kinematics (float64 MuJoCo, float32 JAX)
@@ -16,7 +18,7 @@ POSE_ATOL = 1e-6   # m / - : knee_pose against mj_kinematics (float64 MuJoCo, fl
 
 @pytest.mark.parametrize("anthro", ["us50m", "cn50m"])
 def test_segment_masses_match_de_leva(anthro):
-    lm = model.build(anthro)
+    lm = model.build(anthro, flesh=Flesh.RIGID)   # the wobbling flesh keeps these totals (test below)
     an = C.ANTHROPOMETRIES[anthro]
     m = lm.mj.body_mass
     thigh = sum(m[mujoco.mj_name2id(lm.mj, mujoco.mjtObj.mjOBJ_BODY, b)] for b in model.FEMUR_BODIES)
@@ -33,7 +35,7 @@ def test_segment_masses_match_de_leva(anthro):
 
 def test_thigh_com_and_inertia_match_de_leva():
     """The straight assembled thigh has de Leva's CoM (40.95 %) and transverse radius of gyration."""
-    lm = model.build("us50m")
+    lm = model.build("us50m", flesh=Flesh.RIGID)
     an = C.US50M
     mj = lm.mj
     d = mujoco.MjData(mj)
@@ -45,6 +47,49 @@ def test_thigh_com_and_inertia_match_de_leva():
     assert (an.hip_height - com) / an.thigh_length == pytest.approx(an.thigh_com, abs=1e-5)
     iyy = np.sum(mj.body_inertia[ids, 1] + ms * (z - com) ** 2)
     assert np.sqrt(iyy / ms.sum()) / an.thigh_length == pytest.approx(an.thigh_rg[1], rel=1e-5)
+
+
+def _piece_inertia(mj, d, ids):
+    """Mass, centre of mass and inertia about it (world frame) of the bodies ``ids`` together (kg, m, kg m^2)."""
+    m = mj.body_mass[ids]
+    com = (m[:, None] * d.xipos[ids]).sum(0) / m.sum()
+    inertia = np.zeros((3, 3))
+    for b, mb in zip(ids, m):
+        R = d.ximat[b].reshape(3, 3)
+        r = d.xipos[b] - com
+        inertia += R @ np.diag(mj.body_inertia[b]) @ R.T + mb * (r @ r * np.eye(3) - np.outer(r, r))
+    return m.sum(), com, inertia
+
+
+@pytest.mark.parametrize("setup", [Setup.ISOLATED, Setup.FULL_BODY], ids=str)
+def test_wobbling_flesh_keeps_each_piece_mass_com_and_inertia(setup):
+    """At rest each bone piece with its wobbling mass (``{piece}_flesh``, WOBBLING_MASS_FRACTION of it on a slide of
+    WOBBLING_FREQUENCY) has the rigid piece's mass, centre of mass and inertia (1e-5 relative, 1e-6 m: the MJCF
+    writes 6 digits); the flesh adds one slide per piece (9 per leg) and nothing else."""
+    rigid, wob = (model.build(setup=setup, flesh=f) for f in (Flesh.RIGID, Flesh.WOBBLING))
+    dr, dw = mujoco.MjData(rigid.mj), mujoco.MjData(wob.mj)
+    mujoco.mj_kinematics(rigid.mj, dr)
+    mujoco.mj_kinematics(wob.mj, dw)
+    legs = len(rigid.limbs)
+    assert wob.mj.nv == rigid.mj.nv + 9 * legs and wob.mj.nbody == rigid.mj.nbody + 9 * legs
+    names = [rigid.mj.body(b).name for b in range(rigid.mj.nbody)]
+    pieces = [n for n in names if re.fullmatch(r"(r_)?(femur|tibia)_\d", n)]
+    assert len(pieces) == 9 * legs
+    bid = lambda mj, n: mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_BODY, n)  # noqa: E731
+    fraction = float(C.WOBBLING_MASS_FRACTION)
+    for n in pieces:
+        mr, cr, ir = _piece_inertia(rigid.mj, dr, [bid(rigid.mj, n)])
+        piece, flesh = bid(wob.mj, n), bid(wob.mj, n + "_flesh")
+        mw, cw, iw = _piece_inertia(wob.mj, dw, [piece, flesh])
+        assert wob.mj.body_mass[flesh] == pytest.approx(fraction * mr, rel=1e-5)
+        assert mw == pytest.approx(mr, rel=1e-5)
+        np.testing.assert_allclose(cw, cr, rtol=0, atol=1e-6)
+        np.testing.assert_allclose(iw, ir, rtol=0, atol=1e-5 * np.abs(ir).max())
+        j = wob.mj.body_jntadr[flesh]
+        k, c = wob.mj.jnt_stiffness[j], wob.mj.dof_damping[wob.mj.jnt_dofadr[j]]
+        mf = wob.mj.body_mass[flesh]
+        assert np.sqrt(k / mf) / (2 * np.pi) == pytest.approx(float(C.WOBBLING_FREQUENCY), rel=1e-5)
+        assert c / (2 * np.sqrt(k * mf)) == pytest.approx(float(C.WOBBLING_DAMPING_RATIO), rel=1e-5)
 
 
 def test_bending_hinge_stiffness_is_ei_over_length():

@@ -39,7 +39,7 @@ import numpy as np
 
 from mjxleg import constants as C
 from mjxleg.model import anatomy
-from mjxleg.model.vocabulary import LigamentSet, Setup, Side, check_impact_side
+from mjxleg.model.vocabulary import Flesh, LigamentSet, Setup, Side, check_impact_side
 
 FEMUR_BODIES = ("femur_1", "femur_2", "femur_3", "femur_4")
 TIBIA_BODIES = ("tibia_1", "tibia_2", "tibia_3", "tibia_4", "tibia_5")
@@ -163,8 +163,9 @@ def _hinge(name, axis, damping=0.0):
     return f'<joint name="{name}" type="hinge" axis="{_fmt(axis)}" damping="{damping}"/>'
 
 
-def _slide(name, axis):
-    return f'<joint name="{name}" type="slide" axis="{_fmt(axis)}"/>'
+def _slide(name, axis, stiffness=0.0, damping=0.0):
+    sd = f' stiffness="{stiffness:.6g}" damping="{damping:.6g}"' if stiffness or damping else ""
+    return f'<joint name="{name}" type="slide" axis="{_fmt(axis)}"{sd}/>'
 
 
 def _capsule(name, length, radius, rgba):
@@ -180,15 +181,23 @@ MIRROR = np.array([-1.0, 1.0, 1.0])  # the right leg is the left one reflected i
 
 
 def _limb_xml(an, lig, *, prefix: str, mirror: bool, ankle_locked: bool, root_pos, root_joints,
-              root_quat=None, foot_quat=None, buttock: bool = False):
+              root_quat=None, foot_quat=None, buttock: bool = False, flesh: str = Flesh.RIGID):
     """MJCF of one leg (femur_1 ... foot) and its build-time data.
 
     The right leg (``mirror=True``) is the left one reflected in x: points have x negated, slide axes
     are reflected (S a) and hinge axes are reflected and reversed (-S a), so that the same joint
     values give the mirrored pose; the knee equilibrium, the sign conventions (valgus positive) and
     all force laws are therefore the same for both legs.
+
+    With ``flesh="wobbling"`` each piece keeps ``1 - WOBBLING_MASS_FRACTION`` of its mass and inertia and
+    carries the rest as a child body at its centre of mass (:func:`_wobbling_xml`).
     """
     S = MIRROR if mirror else np.ones(3)
+    wob = float(C.WOBBLING_MASS_FRACTION) if flesh == Flesh.WOBBLING else 0.0
+
+    def bone_share(mass, com, inert):
+        # the inertial of a piece less its wobbling share: (mass, centre of mass, diagonal inertia)
+        return (1 - wob) * mass, (0, 0, -com), tuple((1 - wob) * x for x in inert)
 
     def pt(v):
         return np.asarray(v, float) * S
@@ -234,7 +243,8 @@ def _limb_xml(an, lig, *, prefix: str, mirror: bool, ankle_locked: bool, root_po
             pos = (0, 0, -tib[i - 1][3])
             sites = ""
         geoms = [_capsule(f"{prefix}tibia_{i + 1}", li, srad[i], flesh_rgba)]
-        body = _body_xml(f"{prefix}tibia_{i + 1}", pos, (mi, (0, 0, -ci), inert), joints, geoms, body, sites)
+        sites += _wobbling_xml(f"{prefix}tibia_{i + 1}", mi, ci, inert, wob, sax)
+        body = _body_xml(f"{prefix}tibia_{i + 1}", pos, bone_share(mi, ci, inert), joints, geoms, body, sites)
 
     # --- femur pieces
     cr = float(C.CONDYLE_RADIUS)
@@ -267,7 +277,8 @@ def _limb_xml(an, lig, *, prefix: str, mirror: bool, ankle_locked: bool, root_po
             extra += (f'<body name="buttock" pos="0 0 0"><inertial pos="0 0 0" mass="{bm}" '
                       f'diaginertia="{bi} {bi} {bi}"/><geom name="buttock" type="sphere" size="{BUTTOCK_RADIUS}" '
                       f'contype="0" conaffinity="0" rgba="0.6 0.6 0.8 0.4"/></body>')
-        body = _body_xml(f"{prefix}femur_{i + 1}", pos, (mi, (0, 0, -ci), inert), joints, geoms, body, extra, quat)
+        extra += _wobbling_xml(f"{prefix}femur_{i + 1}", mi, ci, inert, wob, sax)
+        body = _body_xml(f"{prefix}femur_{i + 1}", pos, bone_share(mi, ci, inert), joints, geoms, body, extra, quat)
 
     tendons = "".join(
         f'<spatial name="{prefix}{n}" width="0.0015" rgba="0.8 0.2 0.2 1">'
@@ -282,6 +293,20 @@ def _limb_xml(an, lig, *, prefix: str, mirror: bool, ankle_locked: bool, root_po
                 condyles=knee_in_f4 + condyles_knee, cr=cr, ph=ph, em_pt=em_pt, em_n=em_n, foot_pts=foot_pts, pr=pr,
                 lig_femur=knee_in_f4 + lig.femur * S, lig_tibia=lig.tibia * S)
     return body, tendons, data
+
+
+def _wobbling_xml(piece: str, mass: float, com: float, inert, fraction: float, sax) -> str:
+    """MJCF of a piece's wobbling mass: ``fraction`` of the piece's mass and inertia, at its centre of mass, on a
+    slide along the piece's x (the lateral-medial impact direction) with a spring and a damper of natural
+    frequency ``WOBBLING_FREQUENCY`` and damping ratio ``WOBBLING_DAMPING_RATIO``; "" when ``fraction`` is 0.
+    At rest the piece and its wobbling mass have the piece's mass, centre of mass and inertia."""
+    if not fraction:
+        return ""
+    mw = fraction * mass
+    omega = 2.0 * math.pi * float(C.WOBBLING_FREQUENCY)
+    k, c = mw * omega**2, 2.0 * float(C.WOBBLING_DAMPING_RATIO) * mw * omega
+    return _body_xml(f"{piece}_flesh", (0, 0, -com), (mw, (0, 0, 0), tuple(fraction * x for x in inert)),
+                     [_slide(f"{piece}_flesh_x", sax((1, 0, 0)), k, c)], [], "")
 
 
 def _hinge_stiffness(pieces, ei) -> list:
@@ -457,7 +482,7 @@ for _name in STRUCK_LEG_FIELDS:
 def build(anthropometry: str = C.AnthropometryName.US50M, ligament_set: str = LigamentSet.VIVAPLUS,
           ankle_locked: bool = False, frontend: str = C.FrontendName.SHAPE1,
           timestep: float = float(C.DEFAULT_TIMESTEP), setup: str = Setup.ISOLATED,
-          impact_side: str = Side.LATERAL) -> LegModel:
+          impact_side: str = Side.LATERAL, flesh: str = Flesh.WOBBLING) -> LegModel:
     """Build the model of one setup (``Scenario.model`` passes the Scenario's fields).
 
     Args:
@@ -474,6 +499,8 @@ def build(anthropometry: str = C.AnthropometryName.US50M, ligament_set: str = Li
       impact_side: a ``vocabulary.Side``: ``"lateral"`` (the struck left leg, as everywhere) or, for setup
         ``"kajzer"`` only, ``"medial"`` (the mirrored right leg, so the impactor, still moving in +x,
         strikes its medial side).
+      flesh: a ``vocabulary.Flesh``: ``"rigid"`` or ``"wobbling"`` (each bone piece's flesh share on a lateral
+        spring-damper, :func:`_wobbling_xml`).
 
     Returns:
       A :class:`LegModel`; its ``setup`` is the setup's string.
@@ -487,7 +514,7 @@ def build(anthropometry: str = C.AnthropometryName.US50M, ligament_set: str = Li
     setup = Setup.check("setup", setup)
     spec = _Spec(an=an, fe=fe, lig=anatomy.ligament_geometry(an, LigamentSet.check("ligament_set", ligament_set)),
                  ankle_locked=ankle_locked, timestep=timestep, setup=setup,
-                 impact_side=check_impact_side(setup, impact_side))
+                 impact_side=check_impact_side(setup, impact_side), flesh=Flesh.check("flesh", flesh))
     return BUILDERS[setup](spec)
 
 
@@ -502,10 +529,11 @@ class _Spec:
     timestep: float
     setup: str
     impact_side: str
+    flesh: str = Flesh.RIGID
 
     def limb(self, **kw):
-        """:func:`_limb_xml` of this anthropometry, ligament set and ankle."""
-        return _limb_xml(self.an, self.lig, ankle_locked=self.ankle_locked, **kw)
+        """:func:`_limb_xml` of this anthropometry, ligament set, ankle and flesh."""
+        return _limb_xml(self.an, self.lig, ankle_locked=self.ankle_locked, flesh=self.flesh, **kw)
 
 
 def _build_isolated(s: _Spec) -> LegModel:

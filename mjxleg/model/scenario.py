@@ -14,7 +14,7 @@ from mjxleg import constants as C
 from mjxleg.errors import ParamError
 from mjxleg.model import build as model_lib
 from mjxleg.model import paramsets
-from mjxleg.model.vocabulary import Engine, Fracture, LigamentSet, Setup, Side, check_impact_side
+from mjxleg.model.vocabulary import Engine, Flesh, Fracture, LigamentSet, Setup, Side, check_impact_side
 
 # The Scenario fields that take a closed set of names, and their sets (mjxleg.model.vocabulary, constants);
 # param_set takes the parameter sets of mjxleg.model.paramsets (``allowed``).  The one declaration of the
@@ -27,6 +27,7 @@ CHOICES: Mapping[str, type[C.Choice]] = MappingProxyType({
     "impact_side": Side,
     "fracture": Fracture,
     "engine": Engine,
+    "flesh": Flesh,
 })
 FLAGS = ("ankle_locked",)           # the boolean fields
 # what is recorded and how many variants one compiled call runs: a study configuration's [run], not its [scenario]
@@ -142,6 +143,10 @@ class Scenario:
       param_set: the named parameter set whose values the default ``Params`` of this scenario take
         (``mjxleg.model.paramsets``): ``"seed004_fullbody"`` (default, fitted to seed 004's full-body
         columns) or ``"assumed"`` (every value from ``constants``, no fit).
+      flesh: (``vocabulary.Flesh``) ``"wobbling"`` (the default: ``constants.WOBBLING_MASS_FRACTION`` of each
+        thigh and shank piece's mass on its own lateral spring-damper, ``constants.WOBBLING_FREQUENCY`` and
+        ``WOBBLING_DAMPING_RATIO``; Pain & Challis 2006: a rigid model overstates impact joint loads) or ``"rigid"``
+        (all of each piece's mass on the bone, as before 2026-12).
     """
 
     anthropometry: str = C.AnthropometryName.US50M
@@ -158,6 +163,7 @@ class Scenario:
     engine: str = Engine.TREE
     param_set: str = paramsets.DEFAULT
     batch_size: int = DEFAULT_BATCH_SIZE
+    flesh: str = Flesh.WOBBLING
 
     def __post_init__(self):
         # a member is stored as its plain string: repr, hash, asdict and the cache keys are the strings'
@@ -202,7 +208,7 @@ class Scenario:
 
     def model(self) -> model_lib.LegModel:
         return model_lib.build(self.anthropometry, self.ligament_set, self.ankle_locked, self.frontend,
-                               float(self.timestep), self.setup, self.impact_side)
+                               float(self.timestep), self.setup, self.impact_side, self.flesh)
 
     @property
     def hip_height(self) -> float:

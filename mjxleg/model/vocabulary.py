@@ -32,6 +32,13 @@ class LigamentSet(Choice):
     VIVAPLUS = "vivaplus"         # VIVA+'s ACL, PCL, LCL and MCL on Lenhart 2015's lines; its other bundles Lenhart's
 
 
+class Flesh(Choice):
+    """How the flesh of the thigh and the shank moves (``mjxleg.model.build``)."""
+
+    RIGID = "rigid"           # all of each bone piece's mass moves with the bone
+    WOBBLING = "wobbling"     # constants.WOBBLING_MASS_FRACTION of it on a lateral spring-damper per piece
+
+
 class Side(Choice):
     """A side of the leg: the side the front-end strikes (``Scenario.impact_side``), a condyle's side."""
 
@@ -72,4 +79,4 @@ def check_impact_side(setup: str, impact_side) -> str:
     return str(impact_side)
 
 
-__all__ = ["Engine", "Fracture", "LigamentSet", "Setup", "Side", "check_impact_side", "impact_sides"]
+__all__ = ["Engine", "Flesh", "Fracture", "LigamentSet", "Setup", "Side", "check_impact_side", "impact_sides"]
