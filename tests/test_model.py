@@ -75,11 +75,10 @@ def test_wobbling_flesh_keeps_each_piece_mass_com_and_inertia(setup):
     names = [rigid.mj.body(b).name for b in range(rigid.mj.nbody)]
     pieces = [n for n in names if re.fullmatch(r"(r_)?(femur|tibia)_\d", n)]
     assert len(pieces) == 9 * legs
-    bid = lambda mj, n: mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_BODY, n)  # noqa: E731
     fraction = float(C.WOBBLING_MASS_FRACTION)
     for n in pieces:
-        mr, cr, ir = _piece_inertia(rigid.mj, dr, [bid(rigid.mj, n)])
-        piece, flesh = bid(wob.mj, n), bid(wob.mj, n + "_flesh")
+        mr, cr, ir = _piece_inertia(rigid.mj, dr, [rigid.mj.body(n).id])
+        piece, flesh = wob.mj.body(n).id, wob.mj.body(n + "_flesh").id
         mw, cw, iw = _piece_inertia(wob.mj, dw, [piece, flesh])
         assert wob.mj.body_mass[flesh] == pytest.approx(fraction * mr, rel=1e-5)
         assert mw == pytest.approx(mr, rel=1e-5)

@@ -181,7 +181,7 @@ MIRROR = np.array([-1.0, 1.0, 1.0])  # the right leg is the left one reflected i
 
 
 def _limb_xml(an, lig, *, prefix: str, mirror: bool, ankle_locked: bool, root_pos, root_joints,
-              root_quat=None, foot_quat=None, buttock: bool = False, flesh: str = Flesh.RIGID):
+              root_quat=None, foot_quat=None, buttock: bool = False, flesh: str):
     """MJCF of one leg (femur_1 ... foot) and its build-time data.
 
     The right leg (``mirror=True``) is the left one reflected in x: points have x negated, slide axes
@@ -529,7 +529,7 @@ class _Spec:
     timestep: float
     setup: str
     impact_side: str
-    flesh: str = Flesh.RIGID
+    flesh: str
 
     def limb(self, **kw):
         """:func:`_limb_xml` of this anthropometry, ligament set, ankle and flesh."""
