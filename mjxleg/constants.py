@@ -343,6 +343,14 @@ MAX_IMPACT_SPEED = _c(
     "declared-ranges)")
 CAR_LEG_FRICTION = _c(0.3, "1", "ASSUMPTION: car-front to leg friction commonly taken as 0.3")
 FRONTEND_DAMPING = _c(100.0, "N s/m", "ASSUMPTION: small viscous term on each front-end characteristic")
+FRONTEND_DAMPING_RAMP = _c(
+    0.005, "m",
+    "ASSUMPTION: the front-end damper c pen_rate builds up linearly over the first 5 mm of penetration (a "
+    "regularised Hunt & Crossley 1975, J Appl Mech 42:440: contact damping that grows with the penetration, so the "
+    "force is continuous at first touch; a full c pen_rate at once made the peaks jump in the parameters). 5 mm is "
+    "small next to the 100-150 mm crush and, at the 11 m/s closing speed, spans 0.45 ms: two steps of the largest "
+    "timestep the bench tries (200 us), so first touch is resolved at every step we use; 2 mm gave peaks 1-1.5 % "
+    "lower (docs/performance.md#continuous-in-the-parameters)")
 FRONTEND_ELASTIC_FRACTION = _c(
     0.3, "1", "ASSUMPTION: unloading returns 30 % of the peak penetration (foam/plastic bumper hysteresis)")
 INITIAL_GAP = _c(0.002, "m", "definition: bumper face 2 mm from the leg flesh at t = 0")

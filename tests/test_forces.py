@@ -131,10 +131,18 @@ def test_ligament_force_taut_with_damper():
 
 def test_ligament_force_realistic_rest_length():
     # l0 = 25 mm, l = 26.25 mm: strain 0.05 (toe): 1e4 * 0.05^2 / 0.12 = 208.333 N
-    # plus damper 250 * 0.1 = 25 N  -> 233.333 N
+    # plus the damper, recruited in the toe region: 250 * 0.1 * (0.05 / 0.06) = 20.833 N  -> 229.167 N
     tension, strain = lig(0.02625, 0.1, rest=0.025)
     close(strain, 0.05, rtol=1e-5, atol=1e-6)
-    close(tension, 25.0 / 0.12 + 25.0)
+    close(tension, 25.0 / 0.12 + 25.0 * 0.05 / 0.06, rtol=1e-5)
+
+
+def test_ligament_force_continuous_when_it_tightens():
+    # lengthening at 2 m/s: the damper grows with the strain over the toe region (250 * 2 * e / 0.06), so the
+    # tension tends to 0 as e -> 0+ (it was 500 N at once): 0.834 N at e = 1e-4 (rtol 1e-3: the float32 strain
+    # of a 1.0001 m length), 37.5 + 250 N at e = 0.03
+    for e, want in ((1e-4, 1e4 * 1e-8 / 0.12 + 500.0 * 1e-4 / 0.06), (0.03, 1e4 * 0.03 ** 2 / 0.12 + 500.0 * 0.5)):
+        close(lig(1.0 + e, 2.0)[0], want, rtol=1e-3)
 
 
 def test_ligament_force_damper_only_when_taut():
@@ -146,12 +154,12 @@ def test_ligament_force_damper_only_when_taut():
 
 def test_ligament_force_tension_only():
     # strain = 0.03125 (toe): elastic = 1e4 * 0.03125^2 / 0.12 = 81.380 N
-    # viscous = 250 * (-1) = -250 N -> sum -168.6 N -> clamped to 0 (a ligament never pushes)
+    # viscous = 250 * (-1) * (0.03125 / 0.06) = -130.2 N -> sum -48.8 N -> clamped to 0 (a ligament never pushes)
     tension, _ = lig(1.03125, -1.0)
     close(tension, 0.0, atol=0.0)
-    # Same strain, slower shortening: 81.380 - 250 * 0.2 = 31.380 N
+    # Same strain, slower shortening: 81.380 - 250 * 0.2 * 0.52083 = 55.339 N
     tension, _ = lig(1.03125, -0.2)
-    close(tension, 1e4 * 0.03125 ** 2 / 0.12 - 50.0)
+    close(tension, 1e4 * 0.03125 ** 2 / 0.12 - 50.0 * 0.03125 / 0.06, rtol=1e-5)
 
 
 def test_ligament_force_damage_scaling():
@@ -416,8 +424,21 @@ def test_part_penetration_cylinder_in_front_slab_behind():
     sep = jnp.array([[0.06, 0.08], [0.0, 0.03], [-0.05, 0.03], [-0.2, 0.0]])
     pen, n = part_penetration(sep, jnp.asarray(0.1))
     np.testing.assert_allclose(pen, [0.0, 0.07, 0.12, 0.3], atol=1e-7)
-    np.testing.assert_allclose(n, [[0.6, 0.8], [0.0, 1.0], [1.0, 0.0], [1.0, 0.0]], atol=1e-7)
+    # behind the axis the push is the mirror image of sep, (|sep_x|, sep_z) / |sep|: (0.05, 0.03) / 0.0583
+    np.testing.assert_allclose(n, [[0.6, 0.8], [0.0, 1.0], [0.05 / 0.0034 ** 0.5, 0.03 / 0.0034 ** 0.5], [1.0, 0.0]],
+                               atol=1e-6)
     eps = 1e-6
-    a, _ = part_penetration(jnp.array([eps, 0.03]), jnp.asarray(0.1))
-    b, _ = part_penetration(jnp.array([-eps, 0.03]), jnp.asarray(0.1))
-    np.testing.assert_allclose(a, b, atol=3e-6)   # continuous across the axis
+    (a, na), (b, nb) = (part_penetration(jnp.array([x, 0.03]), jnp.asarray(0.1)) for x in (eps, -eps))
+    np.testing.assert_allclose(a, b, atol=3e-6)     # the penetration is continuous across the axis
+    np.testing.assert_allclose(na, nb, atol=1e-4)   # and so is the push (it turned by 90 degrees until issue 35)
+
+
+def test_frontend_normal_force_damper_grows_over_the_ramp():
+    """forces.frontend_normal_force by hand (c = 100 N s/m, closing at 11 m/s, ramp 5 mm): the damper's 1.1 kN
+    builds up over the ramp, so the force is continuous at first touch; no force out of contact, none pulling."""
+    f = lambda el, pen, rate: float(F.frontend_normal_force(el, pen, rate, 100.0, 0.005))   # noqa: E731
+    close(f(0.0, 1e-7, 11.0), 1100.0 * 1e-7 / 0.005, rtol=1e-4)     # -> 0 at first touch (was 1.1 kN at once)
+    close(f(50.0, 0.0025, 11.0), 50.0 + 550.0, rtol=1e-6)            # half way up the ramp
+    close(f(50.0, 0.02, 11.0), 50.0 + 1100.0, rtol=1e-6)             # past it: the full c pen_rate
+    close(f(500.0, -0.001, 11.0), 0.0, atol=0.0)                     # out of contact
+    close(f(50.0, 0.02, -11.0), 0.0, atol=0.0)                       # separating fast: never pulls

@@ -58,7 +58,11 @@ def blankevoort(strain: jax.Array, stiffness: jax.Array, toe_strain: jax.Array) 
 def ligament_force(length, velocity, rest_length, stiffness, damping, toe_strain, damage):
     """Ligament tension: Blankevoort elastic part plus a parallel damper, tension only.
 
-    The damper acts only while the ligament is taut (``strain > 0``); the total never pushes.
+    The damper acts only while the ligament is taut, and it is recruited with the fibres: across the toe
+    region it grows with the strain as the elastic tangent stiffness does (``c v min(strain / toe_strain,
+    1)``), so the tension is continuous when a slack ligament tightens.  Until issue 35's third pass the full
+    ``c v`` acted from the first taut step, a jump that made the ACL elongation jump in the parameters
+    (``tests/test_continuity.py``).  The total never pushes.
     The force is scaled by ``1 - damage``.
 
     Args:
@@ -72,7 +76,7 @@ def ligament_force(length, velocity, rest_length, stiffness, damping, toe_strain
     """
     strain = length / rest_length - 1.0
     elastic = blankevoort(strain, stiffness, toe_strain)
-    viscous = jnp.where(strain > 0.0, damping * velocity, 0.0)
+    viscous = damping * velocity * jnp.clip(strain / toe_strain, 0.0, 1.0)
     tension = jnp.maximum(elastic + viscous, 0.0)
     return tension * (1.0 - damage), strain
 
@@ -209,10 +213,13 @@ def part_penetration(sep: jax.Array, radius: jax.Array) -> tuple[jax.Array, jax.
     ``sep`` (..., 2) is the x-z separation of the segment's closest point from the part's axis (segment minus
     axis; the car is at -x), ``radius`` the sum of the two radii.  In front of the axis (``sep_x >= 0``) the
     part is its cylinder: ``pen = radius - |sep|``, pushed along ``sep``.  Behind the axis it is a slab of
-    the cylinder's height reaching into the car: ``pen = radius - |sep_z| + |sep_x|``, pushed in +x.  Both
-    agree at ``sep_x = 0``, so the penetration is continuous and keeps growing as a segment is driven past
-    the axis; with the cylinder alone a limb pressed harder than the radii passes through the part (the
-    force vanishes once the segment is behind the axis).
+    the cylinder's height reaching into the car: ``pen = radius - |sep_z| + |sep_x|``, pushed along the
+    mirror image of ``sep`` about the axis, ``(|sep_x|, sep_z)``, which turns from the cylinder's normal at the
+    axis towards +x as the segment is driven deeper.  The penetration and the normal are both continuous at
+    ``sep_x = 0``, and the penetration keeps growing as a segment is driven past the axis; with the cylinder
+    alone a limb pressed harder than the radii passes through the part (the force vanishes once the segment
+    is behind the axis).  Until issue 35's third pass the slab pushed in +x at once: a turn of up to 90
+    degrees at the axis, which made the femur-low moment jump in the parameters (``tests/test_continuity.py``).
 
     Returns:
       (pen (...), unit normal (..., 2) in x-z).
@@ -220,9 +227,25 @@ def part_penetration(sep: jax.Array, radius: jax.Array) -> tuple[jax.Array, jax.
     front = sep[..., 0] >= 0.0
     dist = safe_norm(jnp.stack([jnp.maximum(sep[..., 0], 0.0), sep[..., 1]], -1))
     pen = jnp.where(front, radius - dist, radius - jnp.abs(sep[..., 1]) - sep[..., 0])
-    n_front = sep / jnp.maximum(safe_norm(sep), 1e-9)[..., None]
-    normal = jnp.where(front[..., None], n_front, jnp.array([1.0, 0.0], sep.dtype))
-    return pen, normal
+    mirrored = jnp.stack([jnp.abs(sep[..., 0]), sep[..., 1]], -1)
+    return pen, mirrored / jnp.maximum(safe_norm(mirrored), 1e-9)[..., None]
+
+
+def frontend_normal_force(elastic, pen, pen_rate, damping, ramp):
+    """Normal force of a front-end part on a segment: ``max(elastic + c pen_rate min(pen / ramp, 1), 0)``
+    while ``pen > 0``, else 0.
+
+    The damper builds up over the first ``ramp`` of penetration (a regularised Hunt & Crossley 1975: damping
+    that grows with the penetration), so the force is continuous at first touch.  A full ``c pen_rate`` from
+    the first step put a jump of ``c v`` (about 1 kN at 11 m/s) into the trajectory at a step that moves with
+    the parameters, and the tibia moments jumped with it (``tests/test_continuity.py``).
+
+    Args:
+      elastic: the characteristic's force at ``pen`` (N, >= 0).  pen: penetration (m).  pen_rate: its rate
+        (m/s).  damping: N s/m.  ramp: m, > 0.
+    """
+    grow = jnp.clip(pen / ramp, 0.0, 1.0)
+    return jnp.where(pen > 0.0, jnp.maximum(elastic + damping * pen_rate * grow, 0.0), 0.0)
 
 
 def closest_point_xz(a: jax.Array, b: jax.Array, c_xz: jax.Array):

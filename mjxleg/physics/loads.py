@@ -222,7 +222,7 @@ def custom_forces(lm: LegModel, sc: Scenario, p: Params, k: Kin, fs: ForceState)
     pen_max = jnp.maximum(fs.fe_pen_max, pen_fe)
     f_el = jax.vmap(lambda pe, pm, cv, s: F.hysteresis_force(pe, pm, cv[0], cv[1] * s, p.frontend_elastic_fraction))(
         pen_fe, pen_max, curves, scale)
-    fn_fe = jnp.where(pen_fe > 0, jnp.maximum(f_el + p.frontend_damping * pen_rate_fe, 0.0), 0.0)
+    fn_fe = F.frontend_normal_force(f_el, pen_fe, pen_rate_fe, p.frontend_damping, float(C.FRONTEND_DAMPING_RAMP))
     if not np.all(lm.frontend_active):  # the Kajzer rig: only the impactor strikes
         fn_fe = fn_fe * jnp.asarray(lm.frontend_active, dtype)[:, None]
     vt_fe = vrel + pen_rate_fe[..., None] * n3

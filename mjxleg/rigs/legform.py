@@ -241,7 +241,8 @@ def custom_forces(lf: Legform, p: P.Params, k: Kin, pen_max, veh_x, fe_radius, c
     pen_max_new = jnp.maximum(pen_max, pen)
     f_el = jax.vmap(lambda pe, pm, cv: F.hysteresis_force(pe, pm, cv[0], cv[1], p.frontend_elastic_fraction))(
         pen, pen_max_new, curves)
-    fn = jnp.where(pen2 > 0, jnp.maximum(f_el[:, None] + p.frontend_damping * pen_rate, 0.0), 0.0) * win
+    fn = F.frontend_normal_force(f_el[:, None], pen2, pen_rate, p.frontend_damping,
+                                 float(C.FRONTEND_DAMPING_RAMP)) * win
     vt = vq - jnp.sum(vq * n3, -1, keepdims=True) * n3
     ft = F.regularized_friction(vt, fn, p.car_friction, float(C.FRICTION_VEL_EPS))
     f_leg = fn[..., None] * n3 + ft

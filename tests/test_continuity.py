@@ -1,0 +1,41 @@
+"""The peaks are continuous in the parameters: no jump where a contact or a damper switches on.
+
+Reference: the peaks' own change between neighbouring values of a fine scan of the buttock mass (401 values,
+0.5-1.5 kg, steps of 2.5 g; isolated CN 50th male limb, Shape 1, 20 ms, the default sets, float32).  A
+continuous peak changes by about the same amount at every step; a jump shows as one change many times the
+median.  Tolerance: no change above ``JUMP_FACTOR`` times its metric's median change.
+
+Measured (issue 35, third pass), the largest change over the median change of each of the 10 seed-004 metrics:
+- before: up to 56 x (tibia-midup), 50 x (tibia-up), 32 x (femur-low, PCL), 22 x (ACL); 9 of the 400 steps held
+  a jump.  Three causes, found by switching each off: the front-end damper's full ``c pen_rate`` at first
+  touch (the tibia rows), the slab behind a front-end part's axis pushing in +x at once, a 90-degree turn
+  of the push (the femur-low moment and the PCL), and the ligament damper's full ``c v`` the step a ligament
+  tightens (the ACL);
+- now (``forces.frontend_normal_force``, ``forces.part_penetration``'s mirrored normal, ``forces.ligament_force``'s
+  recruited damper): at most 2.5 x (the PCL), no step above 2 x in the moments.
+float64 gives the same ratios to two digits, so the check runs in float32.
+"""
+
+import numpy as np
+import pytest
+
+import mjxleg
+from mjxleg.model.published import SEED004_METRICS
+
+SCENARIO = mjxleg.Scenario(anthropometry="cn50m", setup="isolated", frontend="shape1", duration=0.02)
+MASSES = np.linspace(0.5, 1.5, 401)   # kg
+JUMP_FACTOR = 6.0
+
+
+@pytest.mark.slow
+def test_peaks_have_no_jump_in_the_buttock_mass():
+    df = mjxleg.sweep(SCENARIO, {"butt_mass": MASSES}, chunk_size=len(MASSES), progress=False)
+    assert (df["status"] == "ok").all(), df["status"].value_counts()
+    change = df[list(SEED004_METRICS)].diff().abs().iloc[1:]
+    median = change.median()
+    assert (median > 0).all(), median      # every peak moves with the mass, so a ratio means something
+    ratio = change.max() / median
+    print("\nlargest change / median change per metric:\n" + ratio.round(2).to_string())
+    worst = {c: float(MASSES[1 + int(np.argmax(change[c].to_numpy()))]) for c in SEED004_METRICS}
+    assert (ratio <= JUMP_FACTOR).all(), {c: (round(float(ratio[c]), 1), worst[c]) for c in SEED004_METRICS
+                                          if ratio[c] > JUMP_FACTOR}
