@@ -14,7 +14,14 @@ Measured (issue 35, third pass), the largest change over the median change of ea
 - now (``forces.frontend_normal_force``, ``forces.part_penetration``'s mirrored normal, ``forces.ligament_force``'s
   recruited damper): at most 2.5 x (the PCL), no step above 2 x in the moments.
 float64 gives the same ratios to two digits, so the check runs in float32.
+
+The simulated window does not depend on what is recorded (reference: the same variant without records; exact in
+the step count, 1e-5 relative in the peaks): until issue 35's third pass ``Scenario.nstep`` was rounded up to a
+whole number of record intervals, so at 150 us the default study ran 51.0 ms instead of 50 ms and its femur-up
+peak, still rising at the end, read 3.4 % high (the bench took that for a timestep error).
 """
+
+import dataclasses
 
 import numpy as np
 import pytest
@@ -39,3 +46,24 @@ def test_peaks_have_no_jump_in_the_buttock_mass():
     worst = {c: float(MASSES[1 + int(np.argmax(change[c].to_numpy()))]) for c in SEED004_METRICS}
     assert (ratio <= JUMP_FACTOR).all(), {c: (round(float(ratio[c]), 1), worst[c]) for c in SEED004_METRICS
                                           if ratio[c] > JUMP_FACTOR}
+
+
+def test_step_count_covers_the_duration_whatever_is_recorded():
+    """``Scenario.nstep`` by hand: 50 ms at 150 us is 334 steps (333.3 rounded up), recorded or not."""
+    sc = mjxleg.Scenario(setup="isolated", timestep=1.5e-4, duration=0.05)
+    assert (sc.nstep, sc.record_interval, sc.nrec, sc.tail_steps) == (334, 2, 167, 0)   # gcd(334, 10) = 2
+    rec = dataclasses.replace(sc, record=("section_moment",))
+    assert (rec.nstep, rec.record_interval, rec.nrec, rec.tail_steps) == (334, 10, 33, 4)
+    even = mjxleg.Scenario(setup="isolated", timestep=1e-4, duration=0.05)
+    assert (even.nstep, even.record_interval, even.nrec, even.tail_steps) == (500, 10, 50, 0)
+
+
+@pytest.mark.slow
+def test_the_window_does_not_depend_on_the_records():
+    sc = mjxleg.Scenario(anthropometry="cn50m", setup="isolated", frontend="shape1", timestep=1.5e-4, duration=0.01)
+    plain = mjxleg.simulate(dataclasses.replace(sc, record_every=1), butt_mass=5.0)   # 67 steps, nothing recorded
+    rec = mjxleg.simulate(dataclasses.replace(sc, record=("section_moment",), record_every=10), butt_mass=5.0)
+    t = np.asarray(rec.records["time"])
+    assert len(t) == 6 and t[-1] == pytest.approx(50 * 1.5e-4)   # 67 steps: 6 records, 7 steps unrecorded
+    for k in ("femur_up_moment", "tibia_up_moment", "amcl_elongation"):
+        assert rec.metrics[k] == pytest.approx(plain.metrics[k], rel=1e-5), k

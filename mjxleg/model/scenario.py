@@ -197,14 +197,30 @@ class Scenario:
 
     @property
     def nstep(self) -> int:
-        """Number of integration steps, rounded up to a whole number of record intervals."""
-        n = int(math.ceil(self.duration / self.timestep - 1e-9))
+        """Number of integration steps: the duration rounded up to whole steps, whatever is recorded.
+
+        Until issue 35's third pass it was also rounded up to a whole number of record intervals, so a timestep
+        that does not divide ``record_every`` steps into the duration simulated longer (150 us: 51.0 ms for
+        50 ms) and its peaks read a longer window (the bench's 3.4 % "error" at 150 us)."""
+        return int(math.ceil(self.duration / self.timestep - 1e-9))
+
+    @property
+    def record_interval(self) -> int:
+        """Steps per record: ``record_every`` when channels are recorded; with none (only the time is kept) the
+        largest divisor of ``nstep`` that divides ``record_every``, so no steps are left over."""
         k = self.record_every if isinstance(self.record_every, int) and self.record_every > 0 else 1
-        return int(math.ceil(n / k) * k)
+        return k if self.record else math.gcd(self.nstep, k)
 
     @property
     def nrec(self) -> int:
-        return self.nstep // self.record_every
+        """Records kept: one every ``record_interval`` steps, at the start of each interval."""
+        return self.nstep // self.record_interval
+
+    @property
+    def tail_steps(self) -> int:
+        """Steps after the last whole record interval (simulated, not recorded); 0 unless channels are recorded
+        and ``record_every`` does not divide ``nstep``."""
+        return self.nstep - self.nrec * self.record_interval
 
     def model(self) -> model_lib.LegModel:
         return model_lib.build(self.anthropometry, self.ligament_set, self.ankle_locked, self.frontend,

@@ -39,7 +39,8 @@ class Rig:
       make_step: ``ctx -> step``, with ``step(carry, _) -> (carry, record)`` one integration step (a
         ``lax.scan`` body; ``record`` a pytree of the channels at the start of the step, or None).
       finalize: ``carry -> metrics``, the metrics (a dict of scalars or arrays) of the final carry.
-      nrec: records kept.  record_every: steps per record; ``nrec * record_every`` steps in all.
+      nrec: records kept.  record_every: steps per record.  tail: steps after the last record interval
+        (simulated, not recorded); ``nrec * record_every + tail`` steps in all.
       key: what the trace depends on besides the code and the argument shapes (``tracecache.CachedJit``).
       batch_axis: the axis of the batch in the carry of a batched run (:func:`run_batch`: ``vmap`` inside the
         ``scan``, -1 the last axis), or None: ``vmap`` of :func:`run_one` (the ``scan`` inside the ``vmap``).
@@ -52,12 +53,14 @@ class Rig:
     finalize: Callable[[Any], dict]
     nrec: int
     record_every: int = 1
+    tail: int = 0
     key: str = ""
     batch_axis: int | None = -1
 
 
-def scan(step, c0, nrec: int, record_every: int):
-    """``nrec`` chunks of ``record_every`` steps of ``step`` from ``c0``; the first record of each chunk kept.
+def scan(step, c0, nrec: int, record_every: int, tail: int = 0):
+    """``nrec`` chunks of ``record_every`` steps of ``step`` from ``c0``, the first record of each chunk kept, then
+    ``tail`` steps unrecorded (a second loop, compiled only when ``tail > 0``).
 
     Returns:
       (final carry, records with a leading (nrec,) axis).
@@ -66,7 +69,10 @@ def scan(step, c0, nrec: int, record_every: int):
         c, recs = jax.lax.scan(step, c, None, length=record_every)
         return c, jax.tree_util.tree_map(lambda x: x[0], recs)
 
-    return jax.lax.scan(chunk, c0, None, length=nrec)
+    c, recs = jax.lax.scan(chunk, c0, None, length=nrec)
+    if tail:
+        c, _ = jax.lax.scan(step, c, None, length=tail)
+    return c, recs
 
 
 def run_one(rig: Rig, x, checkpoint: bool = False):
@@ -80,7 +86,7 @@ def run_one(rig: Rig, x, checkpoint: bool = False):
     step = rig.make_step(ctx)
     if checkpoint:
         step = jax.checkpoint(step)
-    cN, recs = scan(step, c0, rig.nrec, rig.record_every)
+    cN, recs = scan(step, c0, rig.nrec, rig.record_every, rig.tail)
     return rig.finalize(cN), recs
 
 
@@ -123,6 +129,8 @@ def run_batch(rig: Rig, xb, checkpoint: bool = False):
 
     c0 = to_ax(jax.vmap(init)(xb))
     cN, recs = jax.lax.scan(chunk, c0, None, length=rig.nrec)
+    if rig.tail:   # the steps after the last record interval, unrecorded
+        cN, _ = jax.lax.scan(inner, cN, jnp.arange(rig.tail))
     metrics = jax.vmap(rig.finalize)(first(cN))
     return metrics, jax.tree_util.tree_map(lambda x: jnp.moveaxis(x, ax if ax < 0 else ax + 1, 0), recs)
 

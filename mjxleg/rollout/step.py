@@ -319,7 +319,7 @@ def rig(lm: LegModel, sc: Scenario, m0=None) -> loop.Rig:
                     init=lambda ctx: initial_carry(lm, sc, *ctx),
                     make_step=lambda ctx: make_step(lm, sc, *ctx),
                     finalize=lambda c: finalize(lm, c, sc.timestep),
-                    nrec=sc.nrec, record_every=sc.record_every, key=f"{sc!r}\n{lm.xml}")
+                    nrec=sc.nrec, record_every=sc.record_interval, tail=sc.tail_steps, key=f"{sc!r}\n{lm.xml}")
 
 
 def run_one(lm: LegModel, sc: Scenario, m0, p: Params, checkpoint: bool = False):
