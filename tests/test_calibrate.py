@@ -45,11 +45,11 @@ METRICS = tuple(f"soft_{_COLUMN_KEY[c]}" for c in SEED004_METRICS)
 
 FD_POINT = np.array([1.0, 1.0])  # away from the optimum
 FD_REL_STEP = np.array([3e-3, 1e-3])  # per parameter: float32 round-off vs truncation (buttock mass is the weak one)
-# Measured with the wobbling flesh (issue 34), float64: the loss jumps by -1.5e-4 (0.5 %) between a buttock mass of
-# 0.993 and 0.997 kg (the femur-low peak by +0.41 N m; most likely a step
-# where a damper switches on with a jump: the front-end and ligament dampers act only in contact or taut), so a
-# central difference of step 1e-2 straddles it and reads -0.0101 against the derivative -0.00258; steps of 3e-3 and
-# 1e-3 give -0.0025833 in float64 (equal to forward mode to 1e-6) and -0.00265 / -0.00249 in float32.
+# Measured with the wobbling flesh (issue 34), float64, before ae9b3a0: the loss jumped by -1.5e-4 (0.5 %) between a
+# buttock mass of 0.993 and 0.997 kg (the femur-low peak by +0.41 N m), so a central difference of step 1e-2
+# straddled it and read -0.0101 against the derivative -0.00258; steps of 3e-3 and 1e-3 gave -0.0025833 in float64
+# (equal to forward mode to 1e-6) and -0.00265 / -0.00249 in float32.  The jump came from the slab behind a
+# front-end part's axis pushing in +x at once; ae9b3a0 made the force laws continuous (tests/test_continuity.py).
 FD_REL_TOL = 0.05    # float32 forward-mode gradient against central differences of the same float32 loss
 # (mjxleg.gradcheck / tests/test_gradient.py check the rollout Jacobian in float64 to 5 %)
 
