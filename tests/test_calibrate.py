@@ -50,6 +50,11 @@ FD_REL_STEP = np.array([3e-3, 1e-3])  # per parameter: float32 round-off vs trun
 # straddled it and read -0.0101 against the derivative -0.00258; steps of 3e-3 and 1e-3 gave -0.0025833 in float64
 # (equal to forward mode to 1e-6) and -0.00265 / -0.00249 in float32.  The jump came from the slab behind a
 # front-end part's axis pushing in +x at once; ae9b3a0 made the force laws continuous (tests/test_continuity.py).
+FD_DAMAGE_WIDTH = 0.02   # the rupture mask's calibration width, as tests/test_gradient.py (calibrate starts there)
+# Measured at 2743cb2 (the shipped set), float32: at the sharp reporting width (0.002) central differences of step
+# 3e-3 / 1e-3 / 1e-2 disagree with forward mode by 8.5 / 12.7 / 7.9 % (buttock mass) and 25 / 1.2 / 10 % (ligament
+# stiffness): the loss is rough at that scale (the medial condyle lifts off its plateau near 11 ms,
+# tests/test_continuity.py); at 0.02 they agree to 0.9 / 4.0 / 0.25 % and 0.05 / 0.8 / 6.2 %.
 FD_REL_TOL = 0.05    # float32 forward-mode gradient against central differences of the same float32 loss
 # (mjxleg.gradcheck / tests/test_gradient.py check the rollout Jacobian in float64 to 5 %)
 
@@ -120,17 +125,19 @@ def test_second_call_does_not_recompile(fit, reference, programs):
 @pytest.mark.slow
 def test_loss_gradient_matches_central_differences(reference):
     """Reference: central differences of the same loss (relative step FD_REL_STEP); tolerance FD_REL_TOL."""
-    center = loss_and_grad(SCENARIO, free=FREE, reference=reference, at=np.stack([FD_POINT, TRUTH]), **RECIPE)
+    truth = loss_and_grad(SCENARIO, free=FREE, reference=reference, at=np.stack([TRUTH, FD_POINT]), **RECIPE)
+    assert truth.loss[0] == pytest.approx(0.0, abs=1e-10)   # the model reproduces its own reference
+    center = loss_and_grad(SCENARIO, free=FREE, reference=reference, at=np.stack([FD_POINT, TRUTH]),
+                           damage_width=FD_DAMAGE_WIDTH, **RECIPE)
     g = center.grad[0]
     assert np.all(np.isfinite(center.grad)) and np.all(np.isfinite(center.grad_z))
-    assert center.loss[1] == pytest.approx(0.0, abs=1e-10)   # the model reproduces its own reference
     g_fd = np.zeros(2)
     for j in range(2):
         h = FD_REL_STEP[j] * FD_POINT[j]
         e = np.zeros(2)
         e[j] = h
         ev = loss_and_grad(SCENARIO, free=FREE, reference=reference, at=np.stack([FD_POINT + e, FD_POINT - e]),
-                           **RECIPE)
+                           damage_width=FD_DAMAGE_WIDTH, **RECIPE)
         g_fd[j] = (ev.loss[0] - ev.loss[1]) / (2 * h)
     rel = np.abs(g - g_fd) / np.abs(g_fd)
     print(f"\ndloss/dx at {FD_POINT}: forward mode {g}, central FD {g_fd}, relative error {rel}")

@@ -85,7 +85,10 @@ def test_full_body_mjx_matches_mujoco_c(full_run):
     c = reference.simulate_c(FULL, p, nstep=C_STEPS)
     err = np.abs(r.records["qpos"][:C_STEPS] - c["qpos"]).max()
     assert err < QPOS_ATOL, f"max |qpos ours - C| = {err:.3g} over 10 ms"
-    assert c["part_force"][:, 0].max() > 2000.0   # the bumper struck within the window
+    # the bumper struck within the window (a guard that the comparison covers the impact, not a tolerance): its
+    # force reaches 1.59 kN in C's 10 ms at 2743cb2; above 2 kN before the front-end damper's first-touch kN was
+    # ramped in (ae9b3a0), so the guard was 2 kN until then
+    assert c["part_force"][:, 0].max() > 1000.0
 
 
 @pytest.mark.slow
