@@ -225,10 +225,10 @@ def part_penetration(sep: jax.Array, radius: jax.Array) -> tuple[jax.Array, jax.
       (pen (...), unit normal (..., 2) in x-z).
     """
     front = sep[..., 0] >= 0.0
-    dist = safe_norm(jnp.stack([jnp.maximum(sep[..., 0], 0.0), sep[..., 1]], -1))
-    pen = jnp.where(front, radius - dist, radius - jnp.abs(sep[..., 1]) - sep[..., 0])
     mirrored = jnp.stack([jnp.abs(sep[..., 0]), sep[..., 1]], -1)
-    return pen, mirrored / jnp.maximum(safe_norm(mirrored), 1e-9)[..., None]
+    dist = safe_norm(mirrored)   # |sep| in front of the axis, where the cylinder's penetration reads it
+    pen = jnp.where(front, radius - dist, radius - jnp.abs(sep[..., 1]) - sep[..., 0])
+    return pen, mirrored / jnp.maximum(dist, 1e-9)[..., None]
 
 
 def frontend_normal_force(elastic, pen, pen_rate, damping, ramp):
